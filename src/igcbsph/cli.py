@@ -1,0 +1,113 @@
+"""The command line: igcbsph run | check | defaults. Errors reach the user as one line."""
+
+import argparse
+import os
+import sys
+from importlib import resources
+from pathlib import Path
+
+from . import __version__
+from .errors import CaseError, RunFailure
+
+DEFAULT_CASE = "elliptical_drop.toml"
+RUN_FILES = ("run.json", "particles.pvd")
+
+
+def packaged_case(name):
+    return Path(str(resources.files("igcbsph") / "examples" / name))
+
+
+def parser():
+    ap = argparse.ArgumentParser(prog="igcbsph", description="2D stabilized ISPH with finite-element mesh walls (IGCB).")
+    ap.add_argument("--version", action="version", version=f"igcbsph {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a case")
+    run.add_argument("case", nargs="?", help=f"case file (default: the packaged {DEFAULT_CASE})")
+    run.add_argument("--out", help="output folder (default: out/CASE_NAME)")
+    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a case-file key by its dotted path")
+    check = sub.add_parser("check", help="validate a case and print a summary")
+    check.add_argument("case")
+    check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    sub.add_parser("defaults", help="print a fully commented case file")
+    return ap
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        if args.command == "defaults":
+            from .config import defaults_text
+
+            sys.stdout.write(defaults_text())
+            return 0
+        if args.command == "check":
+            return cmd_check(args)
+        return cmd_run(args)
+    except CaseError as exc:
+        print(f"igcbsph: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except RunFailure as exc:
+        print(f"igcbsph: run failed: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("igcbsph: interrupted", file=sys.stderr)
+        return 130
+
+
+def load_case(args):
+    from . import config
+
+    path = Path(args.case) if args.case else packaged_case(DEFAULT_CASE)
+    return config.load(path, args.set)
+
+
+def cmd_check(args):
+    from .simulation import build_model, time_step_limits
+
+    cfg = load_case(args)
+    model = build_model(cfg)
+    lim = time_step_limits(cfg, model)
+    c = model.c
+    print(f"case       {cfg.case.name}: {cfg.case.description}")
+    print(f"particles  {model.particles.n} fluid, l0 = {c.l0:g} m, r_e = {c.r_e:g} m, kernel {cfg.kernel.type}")
+    print(f"steps      {int(round(cfg.time.end / cfg.time.dt))} of dt = {cfg.time.dt:g} s to {cfg.time.end:g} s")
+    for name in ("cfl", "viscous"):
+        ok = "ok" if cfg.time.dt <= lim[name] else "EXCEEDED"
+        print(f"dt limit   {name:8s} {lim[name]:.3g} s  ({ok}; velocity scale {lim['velocity_scale']:.3g} m/s)" if name == "cfl" else f"dt limit   {name:8s} {lim[name]:.3g} s  ({ok})")
+    return 0
+
+
+def prepare_out(out: Path, overwrite: bool):
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CaseError(f"{out}: output folder cannot be created: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise CaseError(f"{out}: output folder is not writable")
+    held = [f for f in RUN_FILES if (out / f).exists()]
+    if held and not overwrite:
+        raise CaseError(f"{out}: holds the results of another run ({held[0]}); use --overwrite or another --out")
+    if overwrite:
+        for f in out.glob("particles*"):
+            f.unlink()
+
+
+def cmd_run(args):
+    from .simulation import Simulation
+
+    cfg = load_case(args)
+    out = Path(args.out) if args.out else Path("out") / cfg.case.name
+    prepare_out(out, args.overwrite)
+    sim = Simulation(cfg, out, quiet=args.quiet)
+    if not args.quiet:
+        print(f"igcbsph {__version__}: {cfg.case.name}, {sim.model.particles.n} particles -> {out}")
+    stats = sim.run()
+    if not args.quiet:
+        print(f"done: {stats.steps} steps in {stats.wall_time:.1f} s; results in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

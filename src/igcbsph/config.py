@@ -1,0 +1,200 @@
+"""The case file: every key, its default and its check, read once into frozen configuration."""
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CaseError
+from .expressions import evaluate
+from .schema import build, each, in_range, key, non_negative, positive
+
+Vec2 = tuple[float, float]
+Expr = float | str
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str = key("case", "name of the case, used in outputs")
+    description: str = key("", "one line saying what the case is")
+
+
+@dataclass(frozen=True)
+class Region:
+    shape: str = key("rectangle", "shape of the fluid region", choices=("rectangle", "circle"))
+    lower: Vec2 = key((0.0, 0.0), "rectangle: lower-left corner [m]")
+    size: Vec2 = key((1.0, 1.0), "rectangle: width and height [m]", check=each(positive))
+    center: Vec2 = key((0.0, 0.0), "circle: centre [m]")
+    radius: float = key(0.5, "circle: radius [m]", check=positive)
+    velocity: tuple[Expr, Expr] = key((0.0, 0.0), "initial velocity [m/s]: numbers or formulas of x, y")
+    pressure: Expr = key(0.0, "initial pressure [Pa]: a number or a formula of x, y")
+
+    def validate(self):
+        sample = np.array([0.1, 0.3]), np.array([0.2, 0.7])
+        try:
+            for k, e in enumerate(self.velocity):
+                evaluate(e, *sample, f"velocity[{k}]")
+            evaluate(self.pressure, *sample, "pressure")
+        except CaseError as exc:
+            return str(exc)
+        return None
+
+
+@dataclass(frozen=True)
+class Fluid:
+    spacing: float = key(0.005, "l0, initial particle spacing [m]; the lattice is generated from it", check=positive)
+    density: float = key(1000.0, "rho0, reference density [kg/m^3]", check=positive)
+    viscosity: float = key(1.0e-3, "nu, kinematic viscosity [m^2/s]", check=non_negative)
+    region: tuple[Region, ...] = key((), "a region filled with fluid particles on a square lattice of spacing l0")
+
+    def validate(self):
+        return None if self.region else "at least one [[fluid.region]] is required"
+
+
+@dataclass(frozen=True)
+class Domain:
+    lower: Vec2 = key((0.0, 0.0), "lower-left corner of the domain [m]; particles leaving it stop the run")
+    upper: Vec2 = key((1.0, 1.0), "upper-right corner of the domain [m]")
+    periodic: tuple[bool, bool] = key((False, False), "periodic in x, in y")
+
+    def validate(self):
+        if not (self.upper[0] > self.lower[0] and self.upper[1] > self.lower[1]):
+            return "upper must exceed lower in x and y"
+        return None
+
+
+@dataclass(frozen=True)
+class Physics:
+    gravity: Vec2 = key((0.0, -9.8), "g, gravitational acceleration [m/s^2]")
+
+
+@dataclass(frozen=True)
+class Kernel:
+    type: str = key("quintic", "smoothing kernel", choices=("quintic", "wendland2", "cubic"))
+    radius: float = key(3.3, "influence radius r_e in units of l0 (the kernel's support)", check=in_range(1.5, 6.0))
+
+
+@dataclass(frozen=True)
+class ISPH:
+    alpha: float = key(5.0e-3, "stabilization parameter of the density term in (4)", check=in_range(0.0, 1.0))
+    beta: float = key(0.95, "free-surface threshold: rho < beta rho0 marks a surface particle (p = 0)", check=in_range(0.0, 1.0))
+    alpha_surface: str = key(
+        "compression",
+        "density term at surface particles and their neighbours: 'full' (the paper) or 'compression' "
+        "(alpha * min(0, rho0 - rho) there, SPEC 5.4)",
+        choices=("full", "compression"),
+    )
+    surface_pressure: str = key(
+        "mirror",
+        "free-surface condition: 'zero' (p = 0 at surface particles, the paper) or 'mirror' (surface "
+        "particles solved with p = -p_i in the empty part of their kernel: p = 0 at the surface)",
+        choices=("zero", "mirror"),
+    )
+    reference_density: str = key(
+        "lattice",
+        "rho0 in the density term: 'lattice' (the summation density of a full lattice, SPEC 5.6) or 'nominal'",
+        choices=("lattice", "nominal"),
+    )
+
+
+@dataclass(frozen=True)
+class Poisson:
+    solver: str = key("bicgstab", "Krylov solver of the pressure Poisson system", choices=("bicgstab", "gmres", "direct"))
+    preconditioner: str = key("amg", "preconditioner", choices=("amg", "ilu", "jacobi", "none"))
+    tolerance: float = key(1.0e-8, "relative residual at which the solve stops", check=in_range(1e-14, 1e-2))
+    max_iterations: int = key(500, "iterations before the solve is declared failed", check=positive)
+
+
+@dataclass(frozen=True)
+class Shifting:
+    enabled: bool = key(False, "particle shifting (Lind et al. 2012); off for the paper's cases")
+    coefficient: float = key(2.0, "A in dr = -A h |u|_max dt grad C (Lind et al. 2012 use 2)", check=positive)
+
+
+@dataclass(frozen=True)
+class Time:
+    dt: float = key(doc="time step [s]", check=positive)
+    end: float = key(doc="end time [s]", check=positive)
+    velocity_scale: float = key(0.0, "velocity for the CFL check [m/s]; 0: from the initial field and gravity", check=non_negative)
+
+    def validate(self):
+        return None if self.dt <= self.end else "dt must not exceed end"
+
+
+@dataclass(frozen=True)
+class Output:
+    every: float = key(doc="simulated time between snapshots [s]", check=positive)
+
+
+@dataclass(frozen=True)
+class Config:
+    case: Case
+    fluid: Fluid
+    time: Time
+    output: Output
+    domain: Domain
+    physics: Physics
+    kernel: Kernel
+    isph: ISPH
+    poisson: Poisson
+    shifting: Shifting
+
+
+def parse_value(text: str):
+    """A --set value: TOML syntax (numbers, booleans, [lists], "strings"), else a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_override(table: dict, dotted: str, value, where: str):
+    """Set table[a][b][c] = value for dotted 'a.b.c'; a number selects an array-of-tables entry."""
+    parts = dotted.split(".")
+    node = table
+    for k, part in enumerate(parts):
+        last = k == len(parts) - 1
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise CaseError(f"{where}: --set {dotted}: '{part}' is not an index of {len(node)} entries")
+            if last:
+                node[int(part)] = value
+            else:
+                node = node[int(part)]
+            continue
+        if not isinstance(node, dict):
+            raise CaseError(f"{where}: --set {dotted}: '{'.'.join(parts[:k])}' is not a table")
+        if last:
+            node[part] = value
+        else:
+            node = node.setdefault(part, {})
+
+
+def load(path, overrides=()) -> Config:
+    """Read, override (KEY=VALUE strings) and validate a case file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise CaseError(f"{path}: case file not found") from None
+    except OSError as exc:
+        raise CaseError(f"{path}: cannot be read: {exc.strerror}") from None
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path}: malformed TOML: {exc}") from None
+    for item in overrides:
+        if "=" not in item:
+            raise CaseError(f"{path}: --set {item}: expected KEY=VALUE")
+        k, v = item.split("=", 1)
+        apply_override(table, k.strip(), parse_value(v.strip()), str(path))
+    return build(Config, table, f"{path}:")
+
+
+def defaults_text() -> str:
+    from .schema import commented
+
+    head = "# igcbsph case file: every key with its default. SI units throughout.\n"
+    examples = {"time.dt": 5.0e-4, "time.end": 1.0, "output.every": 0.05}
+    return head + commented(Config, examples=examples) + "\n"

@@ -1,0 +1,216 @@
+"""The stabilized ISPH model: one fractional step (3)-(5) of the fluid (SPEC section 1)."""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import operators as op
+from . import pressure
+from .errors import RunFailure
+from .kernels import KERNEL_IDS, dwdr, smoothing_length, w
+from .neighbours import Box, find_pairs
+from .particles import Particles
+
+
+@dataclass(frozen=True)
+class Constants:
+    """The numbers the step needs, resolved once from the case."""
+
+    l0: float
+    rho0: float
+    nu: float
+    g: np.ndarray
+    alpha: float
+    beta: float
+    kernel: int
+    r_e: float
+    h: float
+    rho_ref: float  # rho0 in the density term of (4): nominal or full-lattice sum (SPEC 5.6)
+    alpha_compression_near_surface: bool
+    box: Box
+    shifting: float  # Lind's A; 0 switches shifting off
+    surface_mirror: bool  # free-surface pressure: odd mirror (True) or p = 0 at surface particles
+    lattice_f_sum: float  # -sum_j m_j f_ij over a full lattice (the Laplacian's diagonal scale)
+
+    @property
+    def w0(self):
+        return float(w(0.0, self.h, self.kernel))
+
+
+def lattice_sum(l0, rho0, r_e, h, kernel, what="w"):
+    """sum_j m_j W_ij (what='w', the density (13)) or -sum_j m_j W'_ij/r_ij (what='f') over an
+    infinite square lattice of spacing l0 around a particle."""
+    n = int(np.ceil(r_e / l0))
+    g = np.arange(-n, n + 1) * l0
+    X, Y = np.meshgrid(g, g)
+    r = np.hypot(X, Y).ravel()
+    r = r[r < r_e]
+    if what == "w":
+        return rho0 * l0 * l0 * sum(w(float(q), h, kernel) for q in r)
+    return -rho0 * l0 * l0 * sum(dwdr(float(q), h, kernel) / q for q in r if q > 0)
+
+
+def constants_from(cfg) -> Constants:
+    kernel = KERNEL_IDS[cfg.kernel.type]
+    l0 = cfg.fluid.spacing
+    r_e = cfg.kernel.radius * l0
+    h = smoothing_length(kernel, r_e)
+    rho0 = cfg.fluid.density
+    rho_ref = lattice_sum(l0, rho0, r_e, h, kernel) if cfg.isph.reference_density == "lattice" else rho0
+    d = cfg.domain
+    box = Box(
+        lower=np.array(d.lower, dtype=np.float64),
+        length=np.array(d.upper, dtype=np.float64) - np.array(d.lower, dtype=np.float64),
+        periodic=np.array(d.periodic, dtype=np.bool_),
+    )
+    return Constants(
+        l0=l0, rho0=rho0, nu=cfg.fluid.viscosity, g=np.array(cfg.physics.gravity, dtype=np.float64),
+        alpha=cfg.isph.alpha, beta=cfg.isph.beta, kernel=kernel, r_e=r_e, h=h, rho_ref=rho_ref,
+        alpha_compression_near_surface=cfg.isph.alpha_surface == "compression", box=box,
+        shifting=cfg.shifting.coefficient if cfg.shifting.enabled else 0.0,
+        surface_mirror=cfg.isph.surface_pressure == "mirror",
+        lattice_f_sum=lattice_sum(l0, rho0, r_e, h, kernel, "f"),
+    )
+
+
+@dataclass
+class StepReport:
+    phases: dict = field(default_factory=dict)
+    poisson: pressure.PoissonSolve | None = None
+
+
+class Model:
+    """Fluid particles and the operators that advance them by one step."""
+
+    def __init__(self, particles: Particles, c: Constants, poisson_cfg):
+        self.particles = particles
+        self.c = c
+        self.poisson_cfg = poisson_cfg
+        self.time = 0.0
+        self.step = 0
+        self._timer = {}
+        self.update_neighbours()
+
+    # -- pieces of the step, each one equation -------------------------------------------
+    def update_neighbours(self):
+        """Pairs, summation density (13) and free-surface flags at the current positions."""
+        P, c = self.particles, self.c
+        with self._phase("neighbours"):
+            self.pairs = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True)
+        with self._phase("operators"):
+            P.rho = op.density(self.pairs.start, self.pairs.j, self.pairs.w, P.m, c.w0)
+            P.surface = P.rho < c.beta * c.rho0
+
+    def predictor(self, dt):
+        """(3) u* = u^n + dt (nu lap u^n + g)."""
+        P, q, c = self.particles, self.pairs, self.c
+        lap = op.laplacian_vector(q.start, q.j, q.f, P.m, c.rho0, P.u)
+        return P.u + dt * (c.nu * lap + c.g)
+
+    def poisson_rhs(self, u_star, dt):
+        """(4) right-hand side rho0/dt div u* + alpha (rho0 - rho^n)/dt^2."""
+        P, q, c = self.particles, self.pairs, self.c
+        div = op.divergence(q.start, q.j, q.x_ij, q.f, P.m, P.rho, u_star)
+        drho = c.rho_ref - P.rho
+        if c.alpha_compression_near_surface:
+            # SPEC 5.4: truncated kernels under the surface read as expansion; use compression only there
+            near = op.any_neighbour(q.start, q.j, P.surface)
+            drho = np.where(near, np.minimum(drho, 0.0), drho)
+        return c.rho0 / dt * div + c.alpha * drho / dt**2
+
+    def solve_pressure(self, rhs):
+        """(4) with the free-surface condition; the pressure level is pinned where there is none.
+
+        'zero' (the paper): p = 0 at surface particles. 'mirror': surface particles are unknowns
+        and the empty part of their kernel holds the odd mirror p = -p_i, which puts p = 0 half a
+        spacing outside them, at the surface itself (SPEC 5.7).
+        """
+        P, q, c = self.particles, self.pairs, self.c
+        mirror = c.surface_mirror and P.surface.any()
+        unknown = np.ones(P.n, dtype=np.bool_) if mirror else ~P.surface
+        pinned = not P.surface.any()
+        with self._phase("poisson_assembly"):
+            if pinned:
+                unknown[0] = False
+            A, local = pressure.fluid_matrix(q, P.m, unknown)
+            if mirror:
+                near = op.any_neighbour(q.start, q.j, P.surface)
+                missing = np.maximum(c.lattice_f_sum - op.coefficient_sum(q.start, q.j, q.f, P.m), 0.0)
+                A = A + sp.diags(np.where(near, 4.0 * missing, 0.0))
+            b = -(P.rho * rhs)
+            if pinned:
+                # closed or periodic fluid: make the system consistent (its null space is the
+                # constants, rows are rho_i-scaled and symmetric) before pinning particle 0
+                b -= b.mean()
+            b = b[unknown]
+        with self._phase("poisson_solve"):
+            p_new, report = pressure.solve(A.tocsr(), b, P.p[unknown], self.poisson_cfg)
+        if not report.converged:
+            raise RunFailure(
+                f"pressure Poisson solve did not converge (residual {report.residual:.2e} after {report.iterations} iterations)"
+            )
+        p = np.zeros(P.n)
+        p[unknown] = p_new
+        if pinned:
+            p -= p.mean()
+        return p, report
+
+    def corrector(self, u_star, p, dt):
+        """(5) u^{n+1} = u* - dt/rho grad p^{n+1}."""
+        P, q = self.particles, self.pairs
+        return u_star + dt * op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, P.m, P.rho, p)
+
+    def move(self, dt):
+        """x^{n+1} = x^n + dt u^{n+1}, then periodic wrap."""
+        P = self.particles
+        P.x = P.x + dt * P.u
+        self.wrap_periodic()
+
+    def wrap_periodic(self):
+        P, box = self.particles, self.c.box
+        for a in range(2):
+            if box.periodic[a]:
+                P.x[:, a] = box.lower[a] + np.mod(P.x[:, a] - box.lower[a], box.length[a])
+
+    def shift(self, dt):
+        """Particle shifting (Lind et al. 2012): dr = -A h |u_i| dt grad C_i, values Taylor-corrected."""
+        from .shifting import shift
+
+        with self._phase("operators"):
+            shift(self, dt)
+
+    # -- the step -----------------------------------------------------------------------
+    def advance(self, dt) -> StepReport:
+        """One step n -> n+1 of the fractional step method."""
+        self._timer = {}
+        with self._phase("operators"):
+            u_star = self.predictor(dt)  # (3)
+            rhs = self.poisson_rhs(u_star, dt)  # (4) right-hand side
+        p, report = self.solve_pressure(rhs)  # (4)
+        with self._phase("operators"):
+            self.particles.p = p
+            self.particles.u = self.corrector(u_star, p, dt)  # (5)
+            self.move(dt)
+        self.update_neighbours()
+        if self.c.shifting > 0.0:
+            self.shift(dt)
+            self.update_neighbours()
+        self.time += dt
+        self.step += 1
+        return StepReport(phases=dict(self._timer), poisson=report)
+
+    def _phase(self, name):
+        return _Phase(self._timer, name)
+
+
+class _Phase:
+    def __init__(self, timer, name):
+        self.timer, self.name = timer, name
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+
+    def __exit__(self, *exc):
+        self.timer[self.name] = self.timer.get(self.name, 0.0) + time.perf_counter() - self.t0

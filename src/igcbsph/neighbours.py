@@ -1,0 +1,176 @@
+"""Cell-linked-list neighbour search, O(N), with periodic images and a per-pair kernel cache."""
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .kernels import dwdr, w
+
+
+@dataclass(frozen=True)
+class Box:
+    """Periodicity of the domain: axis a is periodic over [lower[a], lower[a] + length[a])."""
+
+    lower: np.ndarray  # (2,)
+    length: np.ndarray  # (2,)
+    periodic: np.ndarray  # (2,) bool
+
+    @staticmethod
+    def open():
+        return Box(np.zeros(2), np.ones(2), np.zeros(2, dtype=np.bool_))
+
+
+@dataclass
+class Pairs:
+    """Neighbours of query points i among source points j, in CSR order, with the kernel cached.
+
+    Pair p belongs to query i for start[i] <= p < start[i+1]; x_ij = x_i - x_j (nearest periodic
+    image), r = |x_ij|, w = W(r), f = W'(r)/r so that grad_i W_ij = x_ij * f.
+    """
+
+    start: np.ndarray
+    j: np.ndarray
+    x_ij: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    f: np.ndarray
+
+    @property
+    def count(self):
+        return self.start[1:] - self.start[:-1]
+
+
+@numba.njit(cache=True)
+def _grid(xs, xq, r_e, lower, length, periodic):
+    """Cell geometry over sources and queries: origin, cell size and cell count per axis."""
+    origin = np.empty(2)
+    size = np.empty(2)
+    ncell = np.empty(2, dtype=np.int64)
+    for a in range(2):
+        if periodic[a]:
+            n = int(np.floor(length[a] / r_e))
+            origin[a] = lower[a]
+            ncell[a] = max(n, 1)
+            size[a] = length[a] / ncell[a]
+        else:
+            lo = np.inf
+            hi = -np.inf
+            for p in range(xs.shape[0]):
+                lo = min(lo, xs[p, a])
+                hi = max(hi, xs[p, a])
+            for p in range(xq.shape[0]):
+                lo = min(lo, xq[p, a])
+                hi = max(hi, xq[p, a])
+            if xs.shape[0] + xq.shape[0] == 0:
+                lo, hi = 0.0, 0.0
+            origin[a] = lo
+            size[a] = r_e
+            ncell[a] = int(np.floor((hi - lo) / r_e)) + 1
+    return origin, size, ncell
+
+
+@numba.njit(cache=True, inline="always")
+def _cell(x, a, origin, size, ncell, periodic):
+    c = int(np.floor((x - origin[a]) / size[a]))
+    if periodic[a]:
+        c = c % ncell[a]
+    else:
+        c = min(max(c, 0), ncell[a] - 1)
+    return c
+
+
+@numba.njit(cache=True)
+def _bin(xs, origin, size, ncell, periodic):
+    """Counting sort of the sources into cells: cell_start (ncells+1) and the sorted order."""
+    n = xs.shape[0]
+    cid = np.empty(n, dtype=np.int64)
+    counts = np.zeros(ncell[0] * ncell[1] + 1, dtype=np.int64)
+    for p in range(n):
+        cx = _cell(xs[p, 0], 0, origin, size, ncell, periodic)
+        cy = _cell(xs[p, 1], 1, origin, size, ncell, periodic)
+        cid[p] = cx + ncell[0] * cy
+        counts[cid[p] + 1] += 1
+    cell_start = np.cumsum(counts)
+    fill = cell_start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        order[fill[cid[p]]] = p
+        fill[cid[p]] += 1
+    return cell_start, order
+
+
+@numba.njit(cache=True, inline="always")
+def _offset(d, a, length, periodic):
+    if periodic[a]:
+        d -= length[a] * np.round(d / length[a])
+    return d
+
+
+@numba.njit(cache=True, parallel=True)
+def _search(xq, xs, r_e, h, kind, lower, length, periodic, exclude_self, fill, start, jj, xij, rr, ww, ff):
+    """One sweep over the queries: count neighbours (fill=False) or write them (fill=True)."""
+    origin, size, ncell = _grid(xs, xq, r_e, lower, length, periodic)
+    cell_start, order = _bin(xs, origin, size, ncell, periodic)
+    nq = xq.shape[0]
+    counts = np.zeros(nq, dtype=np.int64)
+    r2max = r_e * r_e
+    # in a periodic axis with fewer than 3 cells the 3 offsets would visit a cell twice
+    span = np.empty(2, dtype=np.int64)
+    for a in range(2):
+        span[a] = 1 if (not periodic[a] or ncell[a] >= 3) else 0
+    for i in numba.prange(nq):
+        cx = _cell(xq[i, 0], 0, origin, size, ncell, periodic)
+        cy = _cell(xq[i, 1], 1, origin, size, ncell, periodic)
+        k = start[i] if fill else 0
+        for oy in range(-span[1], span[1] + 1):
+            ny = cy + oy
+            if periodic[1]:
+                ny = ny % ncell[1]
+            elif ny < 0 or ny >= ncell[1]:
+                continue
+            for ox in range(-span[0], span[0] + 1):
+                nx = cx + ox
+                if periodic[0]:
+                    nx = nx % ncell[0]
+                elif nx < 0 or nx >= ncell[0]:
+                    continue
+                c = nx + ncell[0] * ny
+                for q in range(cell_start[c], cell_start[c + 1]):
+                    j = order[q]
+                    if exclude_self and j == i:
+                        continue
+                    dx = _offset(xq[i, 0] - xs[j, 0], 0, length, periodic)
+                    dy = _offset(xq[i, 1] - xs[j, 1], 1, length, periodic)
+                    r2 = dx * dx + dy * dy
+                    if r2 >= r2max:
+                        continue
+                    if fill:
+                        r = np.sqrt(r2)
+                        jj[k] = j
+                        xij[k, 0] = dx
+                        xij[k, 1] = dy
+                        rr[k] = r
+                        ww[k] = w(r, h, kind)
+                        ff[k] = dwdr(r, h, kind) / r if r > 0.0 else 0.0
+                    k += 1
+        counts[i] = k
+    return counts
+
+
+def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False) -> Pairs:
+    """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point."""
+    xq = np.ascontiguousarray(x_query, dtype=np.float64)
+    xs = np.ascontiguousarray(x_source, dtype=np.float64)
+    args = (xq, xs, float(r_e), float(h), int(kind), box.lower, box.length, box.periodic, exclude_self)
+    empty_i = np.empty(0, dtype=np.int64)
+    empty_f = np.empty(0)
+    start = np.zeros(len(xq) + 1, dtype=np.int64)
+    counts = _search(*args, False, start, empty_i, np.empty((0, 2)), empty_f, empty_f, empty_f)
+    np.cumsum(counts, out=start[1:])
+    n = int(start[-1])
+    j = np.empty(n, dtype=np.int64)
+    x_ij = np.empty((n, 2))
+    r, ww, f = np.empty(n), np.empty(n), np.empty(n)
+    _search(*args, True, start, j, x_ij, r, ww, f)
+    return Pairs(start, j, x_ij, r, ww, f)

@@ -1,0 +1,140 @@
+"""SPH sums over fluid neighbours, (9)-(13): density, divergence, Laplacian, pressure gradient.
+
+Index convention: i is the particle the sum is for, j its neighbour; pair p runs over
+start[i] <= p < start[i+1] with x_ij = x_i - x_j, w = W_ij and f = W'(r_ij)/r_ij, so that
+grad_i W_ij = x_ij f and (x_ij . grad_i W_ij) / |x_ij|^2 = f. Each function returns the fluid
+part; the walls add their own part (SPEC section 2).
+"""
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, parallel=True)
+def density(start, j, w, m, w0):
+    """(13) rho_i = m_i W(0) + sum_j m_j W_ij."""
+    n = len(start) - 1
+    rho = np.empty(n)
+    for i in numba.prange(n):
+        s = m[i] * w0
+        for p in range(start[i], start[i + 1]):
+            s += m[j[p]] * w[p]
+        rho[i] = s
+    return rho
+
+
+@numba.njit(cache=True, parallel=True)
+def divergence(start, j, x_ij, f, m, rho, u):
+    """(12) div u_i = 1/rho_i sum_j m_j (u_j - u_i) . grad_i W_ij."""
+    n = len(start) - 1
+    div = np.empty(n)
+    for i in numba.prange(n):
+        s = 0.0
+        for p in range(start[i], start[i + 1]):
+            k = j[p]
+            s += m[k] * f[p] * ((u[k, 0] - u[i, 0]) * x_ij[p, 0] + (u[k, 1] - u[i, 1]) * x_ij[p, 1])
+        div[i] = s / rho[i]
+    return div
+
+
+@numba.njit(cache=True, parallel=True)
+def laplacian_vector(start, j, f, m, rho_pair, u):
+    """(11) lap u_i = 2 sum_j (m_j / rho_pair) (u_i - u_j) f_ij.
+
+    rho_pair is one density for every pair (rho0) so that the viscous force m_i nu lap u_i on i
+    from j is exactly minus that on j from i (SPEC section 1, momentum).
+    """
+    n = len(start) - 1
+    lap = np.empty((n, 2))
+    c = 2.0 / rho_pair
+    for i in numba.prange(n):
+        sx = 0.0
+        sy = 0.0
+        for p in range(start[i], start[i + 1]):
+            k = j[p]
+            a = c * m[k] * f[p]
+            sx += a * (u[i, 0] - u[k, 0])
+            sy += a * (u[i, 1] - u[k, 1])
+        lap[i, 0] = sx
+        lap[i, 1] = sy
+    return lap
+
+
+@numba.njit(cache=True, parallel=True)
+def laplacian_scalar(start, j, f, m, rho, a):
+    """(10) lap a_i = 2/rho_i sum_j m_j (a_i - a_j) f_ij (the operator of the Poisson matrix)."""
+    n = len(start) - 1
+    lap = np.empty(n)
+    for i in numba.prange(n):
+        s = 0.0
+        for p in range(start[i], start[i + 1]):
+            s += m[j[p]] * f[p] * (a[i] - a[j[p]])
+        lap[i] = 2.0 * s / rho[i]
+    return lap
+
+
+@numba.njit(cache=True, parallel=True)
+def pressure_acceleration(start, j, x_ij, f, m, rho, p_):
+    """(9), (5): -grad p_i / rho_i = -sum_j m_j (p_j/rho_j^2 + p_i/rho_i^2) grad_i W_ij.
+
+    The bracket is symmetric in i, j and grad_i W_ij = -grad_j W_ji, so m_i times this is an
+    exactly antisymmetric pair force.
+    """
+    n = len(start) - 1
+    acc = np.empty((n, 2))
+    for i in numba.prange(n):
+        pi = p_[i] / (rho[i] * rho[i])
+        sx = 0.0
+        sy = 0.0
+        for p in range(start[i], start[i + 1]):
+            k = j[p]
+            a = m[k] * (p_[k] / (rho[k] * rho[k]) + pi) * f[p]
+            sx += a * x_ij[p, 0]
+            sy += a * x_ij[p, 1]
+        acc[i, 0] = -sx
+        acc[i, 1] = -sy
+    return acc
+
+
+@numba.njit(cache=True, parallel=True)
+def gradient_vector(start, j, x_ij, f, m, rho, u):
+    """grad u_i = 1/rho_i sum_j m_j (u_j - u_i) (x) grad_i W_ij (for the shifting correction)."""
+    n = len(start) - 1
+    g = np.zeros((n, 2, 2))
+    for i in numba.prange(n):
+        for p in range(start[i], start[i + 1]):
+            k = j[p]
+            v = m[k] * f[p] / rho[i]
+            for a in range(2):
+                du = u[k, a] - u[i, a]
+                g[i, a, 0] += v * du * x_ij[p, 0]
+                g[i, a, 1] += v * du * x_ij[p, 1]
+    return g
+
+
+@numba.njit(cache=True, parallel=True)
+def any_neighbour(start, j, flag):
+    """True for particles with at least one flagged neighbour (or flagged themselves)."""
+    n = len(start) - 1
+    out = np.empty(n, dtype=np.bool_)
+    for i in numba.prange(n):
+        hit = flag[i]
+        for p in range(start[i], start[i + 1]):
+            if flag[j[p]]:
+                hit = True
+                break
+        out[i] = hit
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def coefficient_sum(start, j, f, m):
+    """-sum_j m_j f_ij: the Laplacian's weight of particle i, short of a full lattice's at a surface."""
+    n = len(start) - 1
+    out = np.empty(n)
+    for i in numba.prange(n):
+        s = 0.0
+        for p in range(start[i], start[i + 1]):
+            s -= m[j[p]] * f[p]
+        out[i] = s
+    return out

@@ -1,0 +1,113 @@
+"""The pressure Poisson system (4): assembly from the fluid pairs and its preconditioned solve."""
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+@dataclass
+class PoissonSolve:
+    """What a solve reports: iterations taken and the relative residual reached."""
+
+    iterations: int
+    residual: float
+    converged: bool
+
+
+@numba.njit(cache=True)
+def _fluid_matrix(start, j, f, m, unknown):
+    """CSR of -rho_i lap p_i from (10), restricted to the unknown particles (row order kept).
+
+    The rows are scaled by rho_i so the fluid part is symmetric: -2 sum_j m_j f_ij (p_i - p_j),
+    with f_ij < 0, a positive diagonal and negative off-diagonals. Known pressures (p = 0 at the
+    free surface) drop out of the columns.
+    """
+    n = len(start) - 1
+    local = -np.ones(n, dtype=np.int64)
+    nu = 0
+    for i in range(n):
+        if unknown[i]:
+            local[i] = nu
+            nu += 1
+    indptr = np.zeros(nu + 1, dtype=np.int64)
+    for i in range(n):
+        if unknown[i]:
+            c = 1
+            for p in range(start[i], start[i + 1]):
+                if unknown[j[p]]:
+                    c += 1
+            indptr[local[i] + 1] = c
+    for r in range(nu):
+        indptr[r + 1] += indptr[r]
+    indices = np.empty(indptr[-1], dtype=np.int64)
+    data = np.empty(indptr[-1])
+    for i in range(n):
+        if not unknown[i]:
+            continue
+        r = local[i]
+        q = indptr[r]
+        diag = q
+        indices[diag] = r
+        q += 1
+        d = 0.0
+        for p in range(start[i], start[i + 1]):
+            a = -2.0 * m[j[p]] * f[p]
+            d += a
+            if unknown[j[p]]:
+                indices[q] = local[j[p]]
+                data[q] = -a
+                q += 1
+        data[diag] = d
+    return indptr, indices, data, local
+
+
+def fluid_matrix(pairs, m, unknown):
+    """The fluid part of the Poisson matrix over the unknown particles, and their local index."""
+    indptr, indices, data, local = _fluid_matrix(pairs.start, pairs.j, pairs.f, m, unknown)
+    nu = len(indptr) - 1
+    return sp.csr_matrix((data, indices, indptr), shape=(nu, nu)), local
+
+
+def solve(matrix, rhs, x0, cfg) -> tuple[np.ndarray, PoissonSolve]:
+    """Solve matrix x = rhs to cfg.tolerance (relative) with cfg.solver and cfg.preconditioner."""
+    n = matrix.shape[0]
+    norm_b = np.linalg.norm(rhs)
+    if n == 0 or norm_b == 0.0:
+        return np.zeros(n), PoissonSolve(0, 0.0, True)
+    if cfg.solver == "direct":
+        x = spla.spsolve(matrix.tocsc(), rhs)
+        res = np.linalg.norm(rhs - matrix @ x) / norm_b
+        return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(cfg.tolerance, 1e-10)))
+    precond = preconditioner(matrix, cfg.preconditioner)
+    count = [0]
+
+    def callback(_):
+        count[0] += 1
+
+    method = spla.bicgstab if cfg.solver == "bicgstab" else spla.gmres
+    kwargs = {"restart": 50, "callback_type": "pr_norm"} if cfg.solver == "gmres" else {}
+    x, info = method(
+        matrix, rhs, x0=x0, rtol=cfg.tolerance, atol=0.0, maxiter=cfg.max_iterations, M=precond,
+        callback=callback, **kwargs
+    )
+    res = np.linalg.norm(rhs - matrix @ x) / norm_b
+    ok = info == 0 and bool(np.isfinite(res))
+    return x, PoissonSolve(count[0], float(res), ok)
+
+
+def preconditioner(matrix, kind):
+    if kind == "none":
+        return None
+    if kind == "jacobi":
+        inv = 1.0 / matrix.diagonal()
+        return spla.LinearOperator(matrix.shape, matvec=lambda v: inv * v)
+    if kind == "ilu":
+        ilu = spla.spilu(matrix.tocsc(), drop_tol=1e-4, fill_factor=10)
+        return spla.LinearOperator(matrix.shape, matvec=ilu.solve)
+    import pyamg
+
+    ml = pyamg.smoothed_aggregation_solver(matrix, symmetry="nonsymmetric", max_coarse=500)
+    return ml.aspreconditioner(cycle="V")

@@ -1,0 +1,192 @@
+"""The wall surface as boundary segments, and for each integration point its closest surface point, inward normal and ghost point x_g = 2 s - x (SPEC section 2)."""
+
+import numba
+import numpy as np
+
+from .meshes import boundary_edges
+
+# Beyond this many bins the grid costs more than it saves: the bin size grows instead.
+_MAX_BINS = 4_000_000
+
+
+def segments(mesh, edges=None):
+    """Segments (S,2,2) (start, end) of the given node pairs, default all boundary edges."""
+    if edges is None:
+        edges = boundary_edges(mesh)
+    return np.ascontiguousarray(mesh.points[edges], dtype=np.float64)
+
+
+def fluid_facing_segments(mesh, fluid_points=None, reach=0.0):
+    """Boundary segments of a wall mesh, optionally only those that face the fluid.
+
+    With fluid_points (N,2) given, an edge is kept when at least one fluid point lies on its
+    outward side (the right of a counter-clockwise boundary edge) within distance `reach` of the
+    edge (e.g. reach = r_e); this drops the outside of a tank or the back of a thick wall. With
+    fluid_points None every boundary edge is kept.
+    """
+    seg = segments(mesh)
+    if fluid_points is None or len(seg) == 0:
+        return seg
+    fluid = np.asarray(fluid_points, dtype=np.float64)
+    if len(fluid) == 0:
+        return seg[:0]
+    from scipy.spatial import cKDTree  # set-up only
+
+    a, b = seg[:, 0], seg[:, 1]
+    d = b - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    outward = np.stack([d[:, 1], -d[:, 0]], axis=1) / length[:, None]
+    tree = cKDTree(fluid)
+    near = tree.query_ball_point(0.5 * (a + b), reach + 0.5 * length)
+    keep = np.zeros(len(seg), dtype=bool)
+    for e, cand in enumerate(near):
+        if not cand:
+            continue
+        p = fluid[cand]
+        front = (p - a[e]) @ outward[e] > 0.0
+        t = np.clip((p - a[e]) @ d[e] / length[e] ** 2, 0.0, 1.0)
+        dist = np.hypot(*(p - a[e] - t[:, None] * d[e]).T)
+        keep[e] = np.any(front & (dist <= reach))
+    return seg[keep]
+
+
+def ghost_points(x, s):
+    """Ghost points 2 s - x: mirror across a flat face, point reflection through a corner."""
+    return 2.0 * s - x
+
+
+@numba.njit(cache=True)
+def _to_segment(px, py, seg, j):
+    """Closest point on segment j to (px, py) and the squared distance."""
+    ax, ay = seg[j, 0, 0], seg[j, 0, 1]
+    dx, dy = seg[j, 1, 0] - ax, seg[j, 1, 1] - ay
+    l2 = dx * dx + dy * dy
+    t = 0.0
+    if l2 > 0.0:
+        t = ((px - ax) * dx + (py - ay) * dy) / l2
+        t = min(1.0, max(0.0, t))
+    sx, sy = ax + t * dx, ay + t * dy
+    return sx, sy, (px - sx) ** 2 + (py - sy) ** 2
+
+
+@numba.njit(cache=True)
+def _finish(i, px, py, sx, sy, d2, j, seg, s, n, dw):
+    """Store s, d_w and the inward normal; on the surface use the edge's inward normal."""
+    d = np.sqrt(d2)
+    ex, ey = seg[j, 1, 0] - seg[j, 0, 0], seg[j, 1, 1] - seg[j, 0, 1]
+    le = np.sqrt(ex * ex + ey * ey)
+    s[i, 0], s[i, 1] = sx, sy
+    dw[i] = d
+    if d > 1e-12 * le:
+        n[i, 0], n[i, 1] = (px - sx) / d, (py - sy) / d
+    else:
+        # Wall on the left of a counter-clockwise boundary edge: the left normal points in.
+        n[i, 0], n[i, 1] = -ey / le, ex / le
+
+
+@numba.njit(cache=True)
+def _brute_one(px, py, seg):
+    best, bj, bx, by = np.inf, -1, 0.0, 0.0
+    for j in range(seg.shape[0]):
+        sx, sy, d2 = _to_segment(px, py, seg, j)
+        if d2 < best:  # strict: ties go to the lowest segment index, as in the binned path
+            best, bj, bx, by = d2, j, sx, sy
+    return bx, by, best, bj
+
+
+@numba.njit(cache=True)
+def closest_points_brute(x, seg):
+    """O(K S) closest surface point s, inward unit normal n and distance d_w per query point."""
+    k = x.shape[0]
+    s = np.empty((k, 2))
+    n = np.empty((k, 2))
+    dw = np.empty(k)
+    for i in range(k):
+        sx, sy, d2, j = _brute_one(x[i, 0], x[i, 1], seg)
+        _finish(i, x[i, 0], x[i, 1], sx, sy, d2, j, seg, s, n, dw)
+    return s, n, dw
+
+
+@numba.njit(cache=True)
+def _bin_range(seg, j, ox, oy, h, nbx, nby):
+    """Bins (x0..x1, y0..y1) covered by the bounding box of segment j."""
+    x0 = int((min(seg[j, 0, 0], seg[j, 1, 0]) - ox) / h)
+    x1 = min(int((max(seg[j, 0, 0], seg[j, 1, 0]) - ox) / h), nbx - 1)
+    y0 = int((min(seg[j, 0, 1], seg[j, 1, 1]) - oy) / h)
+    y1 = min(int((max(seg[j, 0, 1], seg[j, 1, 1]) - oy) / h), nby - 1)
+    return x0, x1, y0, y1
+
+
+@numba.njit(cache=True)
+def _bin_segments(seg, ox, oy, h, nbx, nby):
+    """CSR lists (start, items) of the segments whose bounding box touches each bin."""
+    start = np.zeros(nbx * nby + 1, dtype=np.int64)
+    for j in range(seg.shape[0]):
+        x0, x1, y0, y1 = _bin_range(seg, j, ox, oy, h, nbx, nby)
+        for bx in range(x0, x1 + 1):
+            for by in range(y0, y1 + 1):
+                start[bx * nby + by + 1] += 1
+    for b in range(nbx * nby):
+        start[b + 1] += start[b]
+    items = np.empty(start[-1], dtype=np.int64)
+    fill = start[:-1].copy()
+    for j in range(seg.shape[0]):
+        x0, x1, y0, y1 = _bin_range(seg, j, ox, oy, h, nbx, nby)
+        for bx in range(x0, x1 + 1):
+            for by in range(y0, y1 + 1):
+                b = bx * nby + by
+                items[fill[b]] = j
+                fill[b] += 1
+    return start, items
+
+
+@numba.njit(cache=True)
+def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items):
+    k = x.shape[0]
+    s = np.empty((k, 2))
+    n = np.empty((k, 2))
+    dw = np.empty(k)
+    for i in range(k):
+        px, py = x[i, 0], x[i, 1]
+        cx = int(np.floor((px - ox) / h))
+        cy = int(np.floor((py - oy) / h))
+        best, bj, bx, by = np.inf, -1, 0.0, 0.0
+        for gx in range(max(cx - 1, 0), min(cx + 1, nbx - 1) + 1):
+            for gy in range(max(cy - 1, 0), min(cy + 1, nby - 1) + 1):
+                b = gx * nby + gy
+                for p in range(start[b], start[b + 1]):
+                    j = items[p]
+                    sx, sy, d2 = _to_segment(px, py, seg, j)
+                    if d2 < best or (d2 == best and j < bj):
+                        best, bj, bx, by = d2, j, sx, sy
+        # A segment within h of the point touches one of the 3x3 bins, so a hit within h is
+        # the global minimum; otherwise nothing is that close and only brute force is sure.
+        if bj < 0 or best > h * h:
+            bx, by, best, bj = _brute_one(px, py, seg)
+        _finish(i, px, py, bx, by, best, bj, seg, s, n, dw)
+    return s, n, dw
+
+
+def closest_points(x, seg, search_radius=0.0):
+    """Closest surface point s (K,2), inward unit normal n (K,2), distance d_w (K,).
+
+    n = (x - s)/d_w points from the fluid into the wall for points inside the wall. With
+    search_radius > 0 (e.g. r_e) the segments are binned on a grid of that size and only nearby
+    bins are searched; points farther than that from every segment fall back to brute force, so
+    every point gets the exact answer either way.
+    """
+    x = np.ascontiguousarray(x, dtype=np.float64).reshape(-1, 2)
+    seg = np.ascontiguousarray(seg, dtype=np.float64).reshape(-1, 2, 2)
+    if len(seg) == 0:
+        raise ValueError("closest_points: no surface segments")
+    if search_radius <= 0.0 or len(x) == 0:
+        return closest_points_brute(x, seg)
+    lo = seg.reshape(-1, 2).min(axis=0)
+    hi = seg.reshape(-1, 2).max(axis=0)
+    h = float(search_radius)
+    while (int((hi[0] - lo[0]) / h) + 1) * (int((hi[1] - lo[1]) / h) + 1) > _MAX_BINS:
+        h *= 2.0
+    nbx = int((hi[0] - lo[0]) / h) + 1
+    nby = int((hi[1] - lo[1]) / h) + 1
+    start, items = _bin_segments(seg, lo[0], lo[1], h, nbx, nby)
+    return _closest_binned(x, seg, lo[0], lo[1], h, nbx, nby, start, items)
