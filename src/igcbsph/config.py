@@ -128,6 +128,59 @@ class Output:
 
 
 @dataclass(frozen=True)
+class MeshSpec:
+    type: str = key("tank", "mesh: a built-in generator or a gmsh file", choices=("tank", "box", "disk", "annulus", "gmsh"))
+    lower: Vec2 = key((0.0, 0.0), "tank: lower-left corner of the inside; box: lower-left corner [m]")
+    size: Vec2 = key((1.0, 1.0), "tank: width and height of the inside; box: width and height [m]", check=each(positive))
+    thickness: float = key(0.0, "tank: wall thickness [m]; 0: r_e (the least the model allows)", check=non_negative)
+    closed_top: bool = key(False, "tank: close the top too")
+    center: Vec2 = key((0.0, 0.0), "disk, annulus: centre [m]")
+    radius: float = key(0.05, "disk: radius; annulus: outer radius [m]", check=positive)
+    inner_radius: float = key(0.0, "annulus: inner radius [m]", check=non_negative)
+    cell: float = key(0.0, "cell size [m]; 0: l0", check=non_negative)
+    file: str = key("", "gmsh: .msh file, relative to the case file")
+    group: str = key("", "gmsh: the physical group holding this wall's cells")
+
+
+@dataclass(frozen=True)
+class Motion:
+    velocity: Vec2 = key((0.0, 0.0), "constant translation velocity [m/s]")
+    amplitude: Vec2 = key((0.0, 0.0), "sinusoidal translation a sin(2 pi f t + phase) - a sin(phase) [m]")
+    frequency: float = key(0.0, "f of the sinusoidal translation [Hz]", check=non_negative)
+    phase: float = key(0.0, "phase of the sinusoidal translation [rad]")
+    omega: float = key(0.0, "constant angular velocity about the reference point [rad/s]")
+    angle_amplitude: float = key(0.0, "sinusoidal rotation theta_a sin(2 pi f_theta t) [rad]")
+    angle_frequency: float = key(0.0, "f_theta of the sinusoidal rotation [Hz]", check=non_negative)
+    surface_velocity: Vec2 = key((0.0, 0.0), "velocity of the wall material along a wall that stays in place (a lid, a belt) [m/s]")
+
+
+@dataclass(frozen=True)
+class Wall:
+    name: str = key(doc="name of the wall, used in walls.csv")
+    mesh: MeshSpec = key(default_factory=MeshSpec, doc="the wall's cells")
+    condition: str = key("no-slip", "velocity condition (27)-(30)", choices=("no-slip", "slip"))
+    integration_points: int = key(1, "Gauss points per cell: quads 1 or 4, triangles 1 or 3", choices=(1, 3, 4))
+    reference: Vec2 | None = key(None, "point the torque is taken about and the rotation is about [m]; default: the mesh centroid")
+    motion: Motion = key(default_factory=Motion, doc="prescribed motion; all zero: fixed")
+
+
+@dataclass(frozen=True)
+class IGCB:
+    ghost: str = key(
+        "hybrid",
+        "ghost-point interpolation (23)-(24): 'shepard' (the paper), 'mls' (linear), or 'hybrid' "
+        "(MLS where the ghost's full kernel sum is at least beta, Shepard elsewhere; SPEC 5.2-5.3)",
+        choices=("hybrid", "shepard", "mls"),
+    )
+    divergence_velocity: str = key(
+        "copy",
+        "integration-point velocity in the divergence (22): 'copy' the ghost's u* (no jump in the "
+        "normal component, SPEC 5.1) or 'mirror' it by the wall condition (the paper)",
+        choices=("copy", "mirror"),
+    )
+
+
+@dataclass(frozen=True)
 class Config:
     case: Case
     fluid: Fluid
@@ -139,6 +192,8 @@ class Config:
     isph: ISPH
     poisson: Poisson
     shifting: Shifting
+    igcb: IGCB
+    wall: tuple[Wall, ...] = key((), "a wall: a mesh of cells, fixed or moving")
 
 
 def parse_value(text: str):
@@ -189,6 +244,11 @@ def load(path, overrides=()) -> Config:
             raise CaseError(f"{path}: --set {item}: expected KEY=VALUE")
         k, v = item.split("=", 1)
         apply_override(table, k.strip(), parse_value(v.strip()), str(path))
+    for k, wall in enumerate(table.get("wall", []) if isinstance(table.get("wall"), list) else []):
+        mesh = wall.get("mesh") if isinstance(wall, dict) else None
+        if isinstance(mesh, dict) and isinstance(mesh.get("file"), str) and mesh["file"]:
+            # mesh files are named relative to the case file
+            mesh["file"] = str((path.parent / mesh["file"]).resolve())
     return build(Config, table, f"{path}:")
 
 

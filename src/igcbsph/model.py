@@ -6,9 +6,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from . import ghosts
 from . import operators as op
+from . import wall_operators as wop
 from . import pressure
 from .errors import RunFailure
+from .ghosts import GHOST_IDS, HYBRID
 from .kernels import KERNEL_IDS, dwdr, smoothing_length, w
 from .neighbours import Box, find_pairs
 from .particles import Particles
@@ -82,37 +85,83 @@ class StepReport:
 
 
 class Model:
-    """Fluid particles and the operators that advance them by one step."""
+    """Fluid particles, the walls and bodies around them, and the step that advances them."""
 
-    def __init__(self, particles: Particles, c: Constants, poisson_cfg):
+    def __init__(self, particles: Particles, c: Constants, poisson_cfg, boundary=None, igcb=None):
         self.particles = particles
         self.c = c
         self.poisson_cfg = poisson_cfg
+        self.boundary = boundary if boundary is not None and boundary.size else None
+        self.ghost_mode = GHOST_IDS[igcb.ghost] if igcb else HYBRID
+        self.copy_divergence = igcb is None or igcb.divergence_velocity == "copy"
         self.time = 0.0
         self.step = 0
         self._timer = {}
+        self.reaction = np.zeros((boundary.size if self.boundary else 0, 2))
+        if self.boundary:
+            self.boundary.set_time(0.0)
         self.update_neighbours()
 
     # -- pieces of the step, each one equation -------------------------------------------
     def update_neighbours(self):
-        """Pairs, summation density (13) and free-surface flags at the current positions."""
-        P, c = self.particles, self.c
+        """Pairs, summation density (13)+(18), free-surface flags and the ghost interpolation."""
+        P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
             self.pairs = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True)
+            if B:
+                self.wpairs = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box)
+                self.gpairs = find_pairs(B.xg, P.x, c.r_e, c.h, c.kernel, c.box)
+                self.gwpairs = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
         with self._phase("operators"):
-            P.rho = op.density(self.pairs.start, self.pairs.j, self.pairs.w, P.m, c.w0)
+            q = self.pairs
+            P.rho = op.density(q.start, q.j, q.w, P.m, c.w0)
+            if B:
+                wq = self.wpairs
+                P.rho += c.rho0 * wop.volume_sum(wq.start, wq.j, wq.w, B.w)  # (18)
+                vol = P.m / P.rho
+                g = self.gpairs
+                kernel_sum = wop.volume_sum(g.start, g.j, g.w, vol) + wop.volume_sum(
+                    self.gwpairs.start, self.gwpairs.j, self.gwpairs.w, B.w
+                )
+                self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta)
+                self.supported = np.diff(g.start) > 0
             P.surface = P.rho < c.beta * c.rho0
 
+    def wall_velocity(self, u, condition=True):
+        """u at the integration points from the ghosts: (27)-(30) if condition, else a copy of u_g."""
+        B = self.boundary
+        u_g = self.G @ u
+        u_g[~self.supported] = B.v[~self.supported]
+        if not condition:
+            return u_g
+        rel = u_g - B.v
+        slip = B.v + rel - 2.0 * np.sum(rel * B.n, axis=1)[:, None] * B.n  # (27)-(28) M = I - 2 n n
+        return np.where(B.no_slip[:, None], B.v - rel, slip)  # (29)-(30) R = -I
+
+    def neumann_offset(self):
+        """(26) p_k = p_g + d rho (g - a_wall) . n: the part that does not depend on p."""
+        B, c = self.boundary, self.c
+        return B.d * c.rho0 * np.sum((c.g - B.a) * B.n, axis=1)
+
     def predictor(self, dt):
-        """(3) u* = u^n + dt (nu lap u^n + g)."""
+        """(3) u* = u^n + dt (nu lap u^n + g), lap u with its wall part (21)."""
         P, q, c = self.particles, self.pairs, self.c
-        lap = op.laplacian_vector(q.start, q.j, q.f, P.m, c.rho0, P.u)
-        return P.u + dt * (c.nu * lap + c.g)
+        acc = c.nu * op.laplacian_vector(q.start, q.j, q.f, P.m, c.rho0, P.u)
+        if self.boundary and c.nu > 0.0:
+            wq = self.wpairs
+            u_k = self.wall_velocity(P.u)
+            acc += wop.viscous(wq.start, wq.j, wq.f, self.boundary.w, u_k, P.u, P.m, c.nu, self.reaction)
+        return P.u + dt * (acc + c.g)
 
     def poisson_rhs(self, u_star, dt):
-        """(4) right-hand side rho0/dt div u* + alpha (rho0 - rho^n)/dt^2."""
+        """(4) right-hand side rho0/dt div u* + alpha (rho0 - rho^n)/dt^2, div u* with (22)."""
         P, q, c = self.particles, self.pairs, self.c
         div = op.divergence(q.start, q.j, q.x_ij, q.f, P.m, P.rho, u_star)
+        if self.boundary:
+            wq = self.wpairs
+            # SPEC 5.1: the mirror counts the wall twice (the Neumann condition already does)
+            u_k = self.wall_velocity(u_star, condition=not self.copy_divergence)
+            div += wop.divergence(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, u_k, u_star)
         drho = c.rho_ref - P.rho
         if c.alpha_compression_near_surface:
             # SPEC 5.4: truncated kernels under the surface read as expansion; use compression only there
@@ -125,9 +174,11 @@ class Model:
 
         'zero' (the paper): p = 0 at surface particles. 'mirror': surface particles are unknowns
         and the empty part of their kernel holds the odd mirror p = -p_i, which puts p = 0 half a
-        spacing outside them, at the surface itself (SPEC 5.7).
+        spacing outside them, at the surface itself (SPEC 5.7). The walls enter through (20) with
+        the integration-point pressure (26) p_k = (G p)_k + q_k, i.e. + diag(B 1) - B G on the
+        left and + B q on the right (SPEC 5.9).
         """
-        P, q, c = self.particles, self.pairs, self.c
+        P, q, c, Bd = self.particles, self.pairs, self.c, self.boundary
         mirror = c.surface_mirror and P.surface.any()
         unknown = np.ones(P.n, dtype=np.bool_) if mirror else ~P.surface
         pinned = not P.surface.any()
@@ -135,14 +186,22 @@ class Model:
             if pinned:
                 unknown[0] = False
             A, local = pressure.fluid_matrix(q, P.m, unknown)
+            b = -(P.rho * rhs)
+            weight = op.coefficient_sum(q.start, q.j, q.f, P.m)
+            if Bd:
+                wq = self.wpairs
+                B = sp.csr_matrix((-2.0 * P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))] * Bd.w[wq.j] * wq.f, wq.j, wq.start), shape=(P.n, Bd.size))
+                W = sp.diags(np.asarray(B.sum(axis=1)).ravel()) - B @ self.G
+                A = A + W.tocsr()[unknown][:, unknown]
+                b += B @ self.neumann_offset()
+                weight += c.rho0 * wop.coefficient_sum(wq.start, wq.j, wq.f, Bd.w)
             if mirror:
                 near = op.any_neighbour(q.start, q.j, P.surface)
-                missing = np.maximum(c.lattice_f_sum - op.coefficient_sum(q.start, q.j, q.f, P.m), 0.0)
-                A = A + sp.diags(np.where(near, 4.0 * missing, 0.0))
-            b = -(P.rho * rhs)
+                missing = np.maximum(c.lattice_f_sum - weight, 0.0)
+                A = A + sp.diags(np.where(near, 4.0 * missing, 0.0)[unknown])
             if pinned:
-                # closed or periodic fluid: make the system consistent (its null space is the
-                # constants, rows are rho_i-scaled and symmetric) before pinning particle 0
+                # closed or periodic fluid: make the system consistent (for the fluid part the
+                # null space is the constants and the rows are symmetric) before pinning particle 0
                 b -= b.mean()
             b = b[unknown]
         with self._phase("poisson_solve"):
@@ -157,10 +216,19 @@ class Model:
             p -= p.mean()
         return p, report
 
+    def wall_pressure(self, p):
+        """(26) integration-point pressure p_k = p_g + d rho (g - a) . n; 0 + offset without fluid."""
+        return self.G @ p + self.neumann_offset()
+
     def corrector(self, u_star, p, dt):
-        """(5) u^{n+1} = u* - dt/rho grad p^{n+1}."""
+        """(5) u^{n+1} = u* - dt/rho grad p^{n+1}, grad p with its wall part (19)."""
         P, q = self.particles, self.pairs
-        return u_star + dt * op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, P.m, P.rho, p)
+        acc = op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, P.m, P.rho, p)
+        if self.boundary:
+            wq = self.wpairs
+            self.p_wall = self.wall_pressure(p)
+            acc += wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, self.p_wall, p, P.rho, P.m, self.reaction)
+        return u_star + dt * acc
 
     def move(self, dt):
         """x^{n+1} = x^n + dt u^{n+1}, then periodic wrap."""
@@ -181,10 +249,21 @@ class Model:
         with self._phase("operators"):
             shift(self, dt)
 
+    def part_forces(self):
+        """Force (fx, fy) and torque about the reference point of every wall/body this step."""
+        B = self.boundary
+        out = []
+        for p in B.parts:
+            f = self.reaction[p.ips]
+            r = B.x[p.ips] - (p.ref0 + p.state.c)
+            out.append((f[:, 0].sum(), f[:, 1].sum(), float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))))
+        return out
+
     # -- the step -----------------------------------------------------------------------
     def advance(self, dt) -> StepReport:
         """One step n -> n+1 of the fractional step method."""
         self._timer = {}
+        self.reaction[:] = 0.0
         with self._phase("operators"):
             u_star = self.predictor(dt)  # (3)
             rhs = self.poisson_rhs(u_star, dt)  # (4) right-hand side
@@ -193,12 +272,14 @@ class Model:
             self.particles.p = p
             self.particles.u = self.corrector(u_star, p, dt)  # (5)
             self.move(dt)
+        self.time += dt
+        self.step += 1
+        if self.boundary:
+            self.boundary.set_time(self.time)
         self.update_neighbours()
         if self.c.shifting > 0.0:
             self.shift(dt)
             self.update_neighbours()
-        self.time += dt
-        self.step += 1
         return StepReport(phases=dict(self._timer), poisson=report)
 
     def _phase(self, name):

@@ -22,6 +22,9 @@ class Particles:
     def n(self):
         return len(self.x)
 
+    def subset(self, keep):
+        return Particles(*(getattr(self, f)[keep] for f in ("x", "u", "p", "rho", "m", "surface")))
+
 
 def lattice(region, l0):
     """Lattice points of spacing l0 filling one [[fluid.region]]: cell centres of a square grid."""

@@ -14,6 +14,7 @@ from .errors import CaseError, RunFailure
 from .model import Model, constants_from
 from .output import SnapshotSeries, particle_cells, write_json
 from .particles import from_regions
+from .boundary import assemble, covered, walls_from_config
 from .schema import to_dict
 
 
@@ -21,7 +22,18 @@ def build_model(cfg) -> Model:
     c = constants_from(cfg)
     particles = from_regions(cfg.fluid.region, cfg.fluid.spacing, cfg.fluid.density)
     check_inside_domain(particles.x, cfg, "at set-up")
-    return Model(particles, c, cfg.poisson)
+    parts = walls_from_config(cfg, particles.x, c.l0, c.r_e)
+    removed = 0
+    if parts:
+        hit = covered(particles.x, parts, c.l0)
+        removed = int(hit.sum())
+        particles = particles.subset(~hit)
+        if particles.n == 0:
+            raise CaseError("every fluid particle lies inside a wall: check fluid.region against the walls")
+    boundary = assemble(parts, c.r_e) if parts else None
+    model = Model(particles, c, cfg.poisson, boundary, cfg.igcb)
+    model.removed_at_setup = removed
+    return model
 
 
 def check_inside_domain(x, cfg, when):

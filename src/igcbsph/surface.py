@@ -190,3 +190,25 @@ def closest_points(x, seg, search_radius=0.0):
     nby = int((hi[1] - lo[1]) / h) + 1
     start, items = _bin_segments(seg, lo[0], lo[1], h, nbx, nby)
     return _closest_binned(x, seg, lo[0], lo[1], h, nbx, nby, start, items)
+
+
+@numba.njit(cache=True, parallel=True)
+def inside(x, seg):
+    """True for points inside the region bounded by the closed segments (even-odd ray rule).
+
+    The boundary of a mesh is a set of closed loops (a tank has two), so a point inside the
+    cells crosses an odd number of segments on its way to x = +infinity.
+    """
+    out = np.zeros(len(x), dtype=np.bool_)
+    for i in numba.prange(len(x)):
+        px, py = x[i, 0], x[i, 1]
+        c = False
+        for k in range(len(seg)):
+            ax, ay = seg[k, 0, 0], seg[k, 0, 1]
+            bx, by = seg[k, 1, 0], seg[k, 1, 1]
+            if (ay > py) != (by > py):
+                xc = ax + (py - ay) * (bx - ax) / (by - ay)
+                if xc > px:
+                    c = not c
+        out[i] = c
+    return out

@@ -1,0 +1,175 @@
+"""Walls and bodies as integration points of their cells, with closest surface points and ghosts (SPEC 2)."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import meshes
+from .errors import CaseError
+from .motion import RigidState, place, point_kinematics, prescribed, rotation
+from .quadrature import integration_points
+from .surface import closest_points, fluid_facing_segments, inside, segments
+
+
+@dataclass
+class Part:
+    """One wall or body: its mesh in the reference configuration and how it moves."""
+
+    name: str
+    mesh: meshes.Mesh
+    ref0: np.ndarray  # reference point (torque, rotation) in the reference configuration
+    no_slip: bool
+    n_ip: int
+    surface_velocity: np.ndarray
+    motion: object | None  # case-file motion; None for a body moved by the fluid
+    segments0: np.ndarray  # fluid-facing surface segments, reference configuration
+    all_segments0: np.ndarray  # every boundary segment (for inside tests)
+    ips: slice = field(default_factory=lambda: slice(0, 0))  # its integration points in the Boundary arrays
+    state: RigidState = field(default_factory=RigidState.rest)
+
+
+@dataclass
+class Boundary:
+    """Integration points k of all parts that lie within r_e of their surface.
+
+    Reference-configuration arrays end in 0; x, s, n, xg, v, a are current. d = 2 d_w is the
+    integration-point-to-ghost distance of (26); w = H_m |J_cm| the area each point stands for.
+    """
+
+    parts: list
+    X0: np.ndarray
+    S0: np.ndarray
+    N0: np.ndarray
+    d: np.ndarray
+    w: np.ndarray
+    part: np.ndarray
+    cell: np.ndarray
+    no_slip: np.ndarray
+    x: np.ndarray = None
+    s: np.ndarray = None
+    n: np.ndarray = None
+    xg: np.ndarray = None
+    v: np.ndarray = None
+    a: np.ndarray = None
+
+    @property
+    def size(self):
+        return len(self.w)
+
+    def set_time(self, t):
+        """Prescribed parts move to time t; bodies keep the state their dynamics gave them."""
+        for p in self.parts:
+            if p.motion is not None:
+                p.state = prescribed(p.motion, t)
+        self.place()
+
+    def place(self):
+        """Current positions, normals, ghosts and surface kinematics from every part's state."""
+        x = np.empty_like(self.X0)
+        s = np.empty_like(self.S0)
+        n = np.empty_like(self.N0)
+        v = np.empty_like(self.X0)
+        a = np.empty_like(self.X0)
+        for p in self.parts:
+            k = p.ips
+            x[k] = place(self.X0[k], p.ref0, p.state)
+            s[k] = place(self.S0[k], p.ref0, p.state)
+            n[k] = self.N0[k] @ rotation(p.state.theta).T
+            v[k], a[k] = point_kinematics(s[k], p.ref0, p.state)
+            v[k] += p.surface_velocity
+        self.x, self.s, self.n, self.v, self.a = x, s, n, v, a
+        self.xg = 2.0 * s - x
+
+    def part_segments(self, p):
+        """Current boundary segments of part p (for inside tests)."""
+        seg = p.all_segments0.reshape(-1, 2)
+        return place(seg, p.ref0, p.state).reshape(-1, 2, 2)
+
+
+def mesh_of(spec, name, l0, r_e, where):
+    """The cells of a [[wall]] or [[body]] mesh table."""
+    cell = spec.cell or l0
+    if spec.type == "tank":
+        thickness = max(spec.thickness, r_e)
+        if spec.thickness and spec.thickness < r_e:
+            raise CaseError(f"{where}.mesh.thickness: {spec.thickness} is thinner than r_e = {r_e:.4g} m")
+        return meshes.tank(spec.lower, spec.size, thickness, cell, closed_top=spec.closed_top, name=name)
+    if spec.type == "box":
+        return meshes.box(spec.lower, spec.size, cell, name=name)
+    if spec.type == "disk":
+        return meshes.disk(spec.center, spec.radius, cell, name=name)
+    if spec.type == "annulus":
+        if not 0.0 < spec.inner_radius < spec.radius:
+            raise CaseError(f"{where}.mesh.inner_radius: must be in (0, radius)")
+        return meshes.annulus(spec.center, spec.inner_radius, spec.radius, cell, name=name)
+    if not spec.file:
+        raise CaseError(f"{where}.mesh.file: a gmsh mesh needs a file")
+    found = meshes.read_gmsh(spec.file, [spec.group] if spec.group else None)
+    if len(found) != 1:
+        kinds = ", ".join(m.cell_type for m in found)
+        raise CaseError(f"{where}.mesh: {spec.file} group '{spec.group}' holds {len(found)} meshes ({kinds}); use one cell type per group")
+    return found[0]
+
+
+def centroid(mesh):
+    ip = integration_points(mesh.points, mesh.cells, mesh.cell_type, 1)
+    return (ip.x * ip.w[:, None]).sum(axis=0) / ip.w.sum()
+
+
+def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, fluid_x, r_e, where, facing_only):
+    meshes.check_cells(mesh)
+    if mesh.cell_type == "quad" and n_ip not in (1, 4) or mesh.cell_type == "triangle" and n_ip not in (1, 3):
+        raise CaseError(f"{where}.integration_points: {n_ip} is not a rule for {mesh.cell_type} cells (quad: 1 or 4, triangle: 1 or 3)")
+    all_seg = segments(mesh)
+    seg = fluid_facing_segments(mesh, fluid_x, reach=r_e) if facing_only else all_seg
+    if len(seg) == 0:
+        raise CaseError(f"{where}: no face of the mesh has fluid within r_e of it")
+    ref0 = np.array(reference, dtype=np.float64) if reference is not None else centroid(mesh)
+    return Part(name, mesh, ref0, no_slip, n_ip, np.asarray(surface_velocity, dtype=np.float64), motion, seg, all_seg)
+
+
+def assemble(parts, r_e) -> Boundary:
+    """Integration points near each part's surface, with their surface points and normals."""
+    X, S, N, D, W, P, C, NS = [], [], [], [], [], [], [], []
+    start = 0
+    for k, p in enumerate(parts):
+        ip = integration_points(p.mesh.points, p.mesh.cells, p.mesh.cell_type, p.n_ip)
+        s, n, dw = closest_points(ip.x, p.segments0, search_radius=r_e)
+        keep = dw < r_e  # deeper points are beyond every fluid particle's support
+        X.append(ip.x[keep])
+        S.append(s[keep])
+        N.append(n[keep])
+        D.append(2.0 * dw[keep])
+        W.append(ip.w[keep])
+        C.append(ip.cell[keep])
+        P.append(np.full(keep.sum(), k, dtype=np.int64))
+        NS.append(np.full(keep.sum(), p.no_slip))
+        p.ips = slice(start, start + int(keep.sum()))
+        start += int(keep.sum())
+    cat = np.concatenate
+    b = Boundary(parts, cat(X), cat(S), cat(N), cat(D), cat(W), cat(P), cat(C), cat(NS).astype(np.bool_))
+    b.place()
+    return b
+
+
+def walls_from_config(cfg, fluid_x, l0, r_e):
+    parts = []
+    for k, wall in enumerate(cfg.wall):
+        where = f"wall[{k}] ({wall.name})"
+        mesh = mesh_of(wall.mesh, wall.name, l0, r_e, where)
+        parts.append(
+            make_part(wall.name, mesh, wall.condition == "no-slip", wall.integration_points, wall.reference,
+                      wall.motion, wall.motion.surface_velocity, fluid_x, r_e, where, facing_only=True)
+        )
+    return parts
+
+
+def covered(x, parts, l0):
+    """Fluid points inside a part's cells or within l0/2 of them (removed at set-up)."""
+    hit = np.zeros(len(x), dtype=np.bool_)
+    for p in parts:
+        seg = p.all_segments0 if p.motion is None else p.all_segments0
+        hit |= inside(x, seg)
+        _, _, dist = closest_points(x, seg, search_radius=l0)
+        hit |= dist < 0.5 * l0
+    return hit

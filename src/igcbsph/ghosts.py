@@ -1,0 +1,62 @@
+"""Values at ghost points from the fluid around them (23)-(24): Shepard or linear MLS weights.
+
+G is a sparse (K x N) matrix: phi_g = G phi over the fluid particles. A ghost whose support
+holds no fluid particle has an empty row: p_g = 0 and u_g = v_wall there (SPEC section 2).
+"""
+
+import numba
+import numpy as np
+import scipy.sparse as sp
+
+SHEPARD, MLS, HYBRID = 0, 1, 2
+GHOST_IDS = {"shepard": SHEPARD, "mls": MLS, "hybrid": HYBRID}
+
+
+@numba.njit(cache=True, parallel=True)
+def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta):
+    """Row k: Shepard V_j W_gj / sum V W, or MLS V_j W_gj e1.M^-1 [1, x_j - x_g]."""
+    n = len(start) - 1
+    data = np.zeros(len(j))
+    linear = np.zeros(n, dtype=np.bool_)
+    for k in numba.prange(n):
+        a, b = start[k], start[k + 1]
+        if b == a:
+            continue
+        use_mls = mode == MLS or (mode == HYBRID and kernel_sum[k] >= beta)
+        if use_mls:
+            # moment matrix of P = [1, dx, dy], dx = x_j - x_g = -x_ij
+            m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+            for p in range(a, b):
+                vw = vol[j[p]] * w[p]
+                dx, dy = -x_ij[p, 0], -x_ij[p, 1]
+                m00 += vw
+                m01 += vw * dx
+                m02 += vw * dy
+                m11 += vw * dx * dx
+                m12 += vw * dx * dy
+                m22 += vw * dy * dy
+            # first row of the inverse (cofactors), M symmetric
+            c0 = m11 * m22 - m12 * m12
+            c1 = m02 * m12 - m01 * m22
+            c2 = m01 * m12 - m02 * m11
+            det = m00 * c0 + m01 * c1 + m02 * c2
+            scale = m00 * m11 * m22
+            if scale > 0.0 and det > 1e-6 * scale:
+                for p in range(a, b):
+                    data[p] = vol[j[p]] * w[p] * (c0 - c1 * x_ij[p, 0] - c2 * x_ij[p, 1]) / det
+                linear[k] = True
+                continue
+        total = 0.0
+        for p in range(a, b):
+            total += vol[j[p]] * w[p]
+        if total > 0.0:
+            for p in range(a, b):
+                data[p] = vol[j[p]] * w[p] / total
+    return data, linear
+
+
+def interpolation(pairs, n_fluid, vol, kernel_sum, mode, beta):
+    """G (K x N, CSR) from the ghost-to-fluid pairs; vol = m/rho of the fluid particles."""
+    data, linear = _weights(pairs.start, pairs.j, pairs.x_ij, pairs.w, vol, kernel_sum, mode, beta)
+    G = sp.csr_matrix((data, pairs.j, pairs.start), shape=(len(pairs.start) - 1, n_fluid))
+    return G, linear

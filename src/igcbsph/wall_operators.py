@@ -1,0 +1,92 @@
+"""Wall parts of the SPH sums, (18)-(22), and the reactions at the integration points (42)-(43).
+
+Pairs run over particle i and integration point k of the walls, in CSR order by i:
+x_ik = x_i - x_k, w = W_ik, f = W'(r_ik)/r_ik, and w_k is the area of point k (m_j/rho_j of a
+particle becomes w_k).
+"""
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, parallel=True)
+def volume_sum(start, k, w, area):
+    """sum_k w_k W_ik: (18) divided by the wall density."""
+    n = len(start) - 1
+    out = np.empty(n)
+    for i in numba.prange(n):
+        s = 0.0
+        for p in range(start[i], start[i + 1]):
+            s += area[k[p]] * w[p]
+        out[i] = s
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def coefficient_sum(start, k, f, area):
+    """-sum_k w_k f_ik, the walls' share of the Laplacian weight of particle i."""
+    n = len(start) - 1
+    out = np.empty(n)
+    for i in numba.prange(n):
+        s = 0.0
+        for p in range(start[i], start[i + 1]):
+            s -= area[k[p]] * f[p]
+        out[i] = s
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def divergence(start, k, x_ik, f, area, u_k, u):
+    """(22) sum_k w_k (u_k - u_i) . grad_i W_ik."""
+    n = len(start) - 1
+    out = np.empty(n)
+    for i in numba.prange(n):
+        s = 0.0
+        for p in range(start[i], start[i + 1]):
+            q = k[p]
+            s += area[q] * f[p] * ((u_k[q, 0] - u[i, 0]) * x_ik[p, 0] + (u_k[q, 1] - u[i, 1]) * x_ik[p, 1])
+        out[i] = s
+    return out
+
+
+@numba.njit(cache=True)
+def viscous(start, k, f, area, u_k, u, m, nu, reaction):
+    """(21), (41): nu lap u_i wall part = 2 nu sum_k w_k (u_i - u_k) f_ik per unit mass.
+
+    Returns the acceleration of each particle and adds -m_i times each pair's share to the
+    reaction of its integration point (42), so fluid and wall forces cancel exactly.
+    """
+    n = len(start) - 1
+    acc = np.zeros((n, 2))
+    for i in range(n):
+        for p in range(start[i], start[i + 1]):
+            q = k[p]
+            c = 2.0 * nu * area[q] * f[p]
+            ax = c * (u[i, 0] - u_k[q, 0])
+            ay = c * (u[i, 1] - u_k[q, 1])
+            acc[i, 0] += ax
+            acc[i, 1] += ay
+            reaction[q, 0] -= m[i] * ax
+            reaction[q, 1] -= m[i] * ay
+    return acc
+
+
+@numba.njit(cache=True)
+def pressure(start, k, x_ik, f, area, p_k, p_, rho, m, reaction):
+    """(19), (40): -grad p_i / rho_i wall part = -(1/rho_i) sum_k w_k (p_k + p_i) grad_i W_ik.
+
+    As viscous(): returns the accelerations and adds the exact reactions (42)-(43).
+    """
+    n = len(start) - 1
+    acc = np.zeros((n, 2))
+    for i in range(n):
+        for p in range(start[i], start[i + 1]):
+            q = k[p]
+            c = -area[q] * (p_k[q] + p_[i]) * f[p] / rho[i]
+            ax = c * x_ik[p, 0]
+            ay = c * x_ik[p, 1]
+            acc[i, 0] += ax
+            acc[i, 1] += ay
+            reaction[q, 0] -= m[i] * ax
+            reaction[q, 1] -= m[i] * ay
+    return acc
