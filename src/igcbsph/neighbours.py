@@ -115,21 +115,24 @@ def _search(xq, xs, r_e, h, kind, lower, length, periodic, exclude_self, fill, s
     nq = xq.shape[0]
     counts = np.zeros(nq, dtype=np.int64)
     r2max = r_e * r_e
-    # in a periodic axis with fewer than 3 cells the 3 offsets would visit a cell twice
-    span = np.empty(2, dtype=np.int64)
+    # in a periodic axis with fewer than 3 cells the offsets -1, 0, 1 would visit a cell twice:
+    # 2 cells take offsets 0, 1 and 1 cell takes 0 only
+    lo = np.empty(2, dtype=np.int64)
+    hi = np.empty(2, dtype=np.int64)
     for a in range(2):
-        span[a] = 1 if (not periodic[a] or ncell[a] >= 3) else 0
+        lo[a] = -1 if (not periodic[a] or ncell[a] >= 3) else 0
+        hi[a] = 1 if (not periodic[a] or ncell[a] >= 2) else 0
     for i in numba.prange(nq):
         cx = _cell(xq[i, 0], 0, origin, size, ncell, periodic)
         cy = _cell(xq[i, 1], 1, origin, size, ncell, periodic)
         k = start[i] if fill else 0
-        for oy in range(-span[1], span[1] + 1):
+        for oy in range(lo[1], hi[1] + 1):
             ny = cy + oy
             if periodic[1]:
                 ny = ny % ncell[1]
             elif ny < 0 or ny >= ncell[1]:
                 continue
-            for ox in range(-span[0], span[0] + 1):
+            for ox in range(lo[0], hi[0] + 1):
                 nx = cx + ox
                 if periodic[0]:
                     nx = nx % ncell[0]

@@ -95,7 +95,9 @@ def solve(matrix, rhs, x0, cfg) -> tuple[np.ndarray, PoissonSolve]:
     )
     res = np.linalg.norm(rhs - matrix @ x) / norm_b
     ok = info == 0 and bool(np.isfinite(res))
-    return x, PoissonSolve(count[0], float(res), ok)
+    # scipy's bicgstab returns from a half step without calling back: that is still an iteration
+    started = x0 is None or np.linalg.norm(rhs - matrix @ x0) > cfg.tolerance * norm_b
+    return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
 
 
 def preconditioner(matrix, kind):
