@@ -117,7 +117,7 @@ def centroid(mesh):
 
 
 def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, fluid_x, r_e, where, facing_only):
-    meshes.check_cells(mesh)
+    mesh = meshes.check_cells(mesh)
     if mesh.cell_type == "quad" and n_ip not in (1, 4) or mesh.cell_type == "triangle" and n_ip not in (1, 3):
         raise CaseError(f"{where}.integration_points: {n_ip} is not a rule for {mesh.cell_type} cells (quad: 1 or 4, triangle: 1 or 3)")
     all_seg = segments(mesh)
@@ -162,6 +162,44 @@ def walls_from_config(cfg, fluid_x, l0, r_e):
                       wall.motion, wall.motion.surface_velocity, fluid_x, r_e, where, facing_only=True)
         )
     return parts
+
+
+def bodies_from_config(cfg, fluid_x, l0, r_e, first_part):
+    """Parts and dynamic states of the [[body]] tables; mass properties from (33)-(35)."""
+    from .bodies import Body, mass_properties
+
+    parts, bodies = [], []
+    for k, spec in enumerate(cfg.body):
+        where = f"body[{k}] ({spec.name})"
+        if spec.mesh.type in ("tank", "annulus"):
+            raise CaseError(f"{where}.mesh.type: a body is a disk, a box or a gmsh mesh, not a {spec.mesh.type}")
+        mesh = meshes.check_cells(mesh_of(spec.mesh, spec.name, l0, r_e, where))
+        props = mass_properties(mesh, spec.integration_points, spec.density)
+        motion = spec.motion if spec.prescribed else None
+        parts.append(
+            make_part(spec.name, mesh, spec.condition == "no-slip", spec.integration_points, props.centroid,
+                      motion, (0.0, 0.0), None, r_e, where, facing_only=False)
+        )
+        free = np.array([d not in spec.fixed for d in ("x", "y", "theta")])
+        body = Body(spec.name, first_part + k, spec.density, props, free,
+                    cfg.coupling.integrator == "symplectic", props.centroid.copy(),
+                    v=np.array(spec.velocity) * free[:2], omega=spec.omega * free[2])
+        body.prescribed = spec.prescribed
+        bodies.append(body)
+    return parts, bodies
+
+
+def overlapping(boundary):
+    """(a, b) names of the first two parts whose cells overlap, or None."""
+    parts = boundary.parts
+    nodes = [place(p.mesh.points, p.ref0, p.state) for p in parts]
+    segs = [boundary.part_segments(p) for p in parts]
+    for a in range(len(parts)):
+        for b in range(len(parts)):
+            if a != b and (parts[a].motion is None or parts[b].motion is None):
+                if inside(nodes[a], segs[b]).any():
+                    return parts[a].name, parts[b].name
+    return None
 
 
 def covered(x, parts, l0):

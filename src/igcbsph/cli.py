@@ -9,7 +9,7 @@ from pathlib import Path
 from . import __version__
 from .errors import CaseError, RunFailure
 
-DEFAULT_CASE = "elliptical_drop.toml"
+DEFAULT_CASE = "cylinder_drop.toml"
 RUN_FILES = ("run.json", "particles.pvd")
 
 
@@ -90,7 +90,7 @@ def prepare_out(out: Path, overwrite: bool):
     if held and not overwrite:
         raise CaseError(f"{out}: holds the results of another run ({held[0]}); use --overwrite or another --out")
     if overwrite:
-        for f in out.glob("particles*"):
+        for f in [*out.glob("particles*"), *out.glob("walls*"), *out.glob("bodies*")]:
             f.unlink()
 
 

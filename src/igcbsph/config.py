@@ -164,6 +164,41 @@ class Wall:
     motion: Motion = key(default_factory=Motion, doc="prescribed motion; all zero: fixed")
 
 
+def _dofs(v):
+    bad = [d for d in v if d not in ("x", "y", "theta")]
+    return f"unknown degree of freedom {bad[0]!r} (x, y, theta)" if bad else None
+
+
+@dataclass(frozen=True)
+class Body:
+    name: str = key(doc="name of the body, used in bodies.csv")
+    density: float = key(doc="rho_r, density of the body [kg/m^3]", check=positive)
+    mesh: MeshSpec = key(default_factory=lambda: MeshSpec(type="disk"), doc="the body's cells (disk, box or gmsh)")
+    condition: str = key("no-slip", "velocity condition (27)-(30) on its surface", choices=("no-slip", "slip"))
+    integration_points: int = key(1, "Gauss points per cell: quads 1 or 4, triangles 1 or 3", choices=(1, 3, 4))
+    fixed: tuple[str, ...] = key((), "degrees of freedom held fixed: any of x, y, theta", check=_dofs)
+    velocity: Vec2 = key((0.0, 0.0), "initial velocity of the centroid [m/s]")
+    omega: float = key(0.0, "initial angular velocity [rad/s]")
+    prescribed: bool = key(False, "move by [body.motion] instead of by the fluid")
+    motion: Motion = key(default_factory=Motion, doc="prescribed motion (with prescribed = true)")
+
+
+@dataclass(frozen=True)
+class Coupling:
+    scheme: str = key(
+        "implicit",
+        "fluid-body coupling: 'implicit' (the bodies' accelerations solved with the pressure) or "
+        "'staggered' (the paper's conventional serial staggered scheme: the acceleration of the "
+        "previous step in (26); unstable for light bodies, see the README)",
+        choices=("implicit", "staggered"),
+    )
+    integrator: str = key(
+        "euler",
+        "body update (31)-(32): 'euler' (explicit, the paper's) or 'symplectic' (semi-implicit Euler)",
+        choices=("euler", "symplectic"),
+    )
+
+
 @dataclass(frozen=True)
 class IGCB:
     ghost: str = key(
@@ -193,7 +228,9 @@ class Config:
     poisson: Poisson
     shifting: Shifting
     igcb: IGCB
+    coupling: Coupling
     wall: tuple[Wall, ...] = key((), "a wall: a mesh of cells, fixed or moving")
+    body: tuple[Body, ...] = key((), "a rigid body: a mesh of cells with a density, moved by the fluid")
 
 
 def parse_value(text: str):
@@ -244,11 +281,12 @@ def load(path, overrides=()) -> Config:
             raise CaseError(f"{path}: --set {item}: expected KEY=VALUE")
         k, v = item.split("=", 1)
         apply_override(table, k.strip(), parse_value(v.strip()), str(path))
-    for k, wall in enumerate(table.get("wall", []) if isinstance(table.get("wall"), list) else []):
-        mesh = wall.get("mesh") if isinstance(wall, dict) else None
-        if isinstance(mesh, dict) and isinstance(mesh.get("file"), str) and mesh["file"]:
-            # mesh files are named relative to the case file
-            mesh["file"] = str((path.parent / mesh["file"]).resolve())
+    for group in ("wall", "body"):
+        for item in table.get(group, []) if isinstance(table.get(group), list) else []:
+            mesh = item.get("mesh") if isinstance(item, dict) else None
+            if isinstance(mesh, dict) and isinstance(mesh.get("file"), str) and mesh["file"]:
+                # mesh files are named relative to the case file
+                mesh["file"] = str((path.parent / mesh["file"]).resolve())
     return build(Config, table, f"{path}:")
 
 

@@ -87,8 +87,11 @@ class StepReport:
 class Model:
     """Fluid particles, the walls and bodies around them, and the step that advances them."""
 
-    def __init__(self, particles: Particles, c: Constants, poisson_cfg, boundary=None, igcb=None):
+    def __init__(self, particles: Particles, c: Constants, poisson_cfg, boundary=None, igcb=None, bodies=(), coupling=None):
         self.particles = particles
+        self.bodies = [b for b in bodies if not getattr(b, "prescribed", False)]
+        # the bodies' accelerations solved with the pressure (default) or lagged a step (the paper)
+        self.implicit_bodies = coupling is None or coupling.scheme == "implicit"
         self.c = c
         self.poisson_cfg = poisson_cfg
         self.boundary = boundary if boundary is not None and boundary.size else None
@@ -182,6 +185,7 @@ class Model:
         mirror = c.surface_mirror and P.surface.any()
         unknown = np.ones(P.n, dtype=np.bool_) if mirror else ~P.surface
         pinned = not P.surface.any()
+        coupled = self.implicit_bodies and self.bodies
         with self._phase("poisson_assembly"):
             if pinned:
                 unknown[0] = False
@@ -190,9 +194,12 @@ class Model:
             weight = op.coefficient_sum(q.start, q.j, q.f, P.m)
             if Bd:
                 wq = self.wpairs
-                B = sp.csr_matrix((-2.0 * P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))] * Bd.w[wq.j] * wq.f, wq.j, wq.start), shape=(P.n, Bd.size))
+                rho_i = P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))]
+                B = sp.csr_matrix((-2.0 * rho_i * Bd.w[wq.j] * wq.f, wq.j, wq.start), shape=(P.n, Bd.size))
                 W = sp.diags(np.asarray(B.sum(axis=1)).ravel()) - B @ self.G
                 A = A + W.tocsr()[unknown][:, unknown]
+                if coupled:
+                    self.free_body_acceleration(zero=True)  # unknowns now: solved with p below
                 b += B @ self.neumann_offset()
                 weight += c.rho0 * wop.coefficient_sum(wq.start, wq.j, wq.f, Bd.w)
             if mirror:
@@ -203,18 +210,97 @@ class Model:
                 # closed or periodic fluid: make the system consistent (for the fluid part the
                 # null space is the constants and the rows are symmetric) before pinning particle 0
                 b -= b.mean()
-            b = b[unknown]
+            A = A.tocsr()
         with self._phase("poisson_solve"):
-            p_new, report = pressure.solve(A.tocsr(), b, P.p[unknown], self.poisson_cfg)
+            p, report = self._solve(A, b[unknown], unknown, P.p[unknown])
+            if pinned:
+                p -= p.mean()
+            if coupled:
+                p = self.solve_body_accelerations(A, B, unknown, p)
+        return p, report
+
+    def _solve(self, A, b, unknown, x0):
+        p_new, report = pressure.solve(A, b, x0, self.poisson_cfg)
         if not report.converged:
             raise RunFailure(
                 f"pressure Poisson solve did not converge (residual {report.residual:.2e} after {report.iterations} iterations)"
             )
-        p = np.zeros(P.n)
+        p = np.zeros(len(unknown))
         p[unknown] = p_new
-        if pinned:
-            p -= p.mean()
         return p, report
+
+    def free_body_acceleration(self, zero=False, z=None):
+        """Set the free bodies' (ax, ay, alpha): to zero, or to z (3 per body, held ones 0)."""
+        for n, body in enumerate(self.bodies):
+            part = self.boundary.parts[body.part]
+            a = np.zeros(3) if zero else z[3 * n : 3 * n + 3]
+            part.state.a = a[:2].copy()
+            part.state.alpha = float(a[2])
+        self.boundary.place()
+
+    def solve_body_accelerations(self, A, B, unknown, p0):
+        """The bodies' accelerations solved together with the pressure (strong coupling).
+
+        The Neumann offset (26) is linear in each body's acceleration (ax, ay, alpha), so the
+        pressure is p0 + sum_j P_j z_j with A P_j = B Q_j, and so are the reactions on the body.
+        Equations (31)-(32) with those reactions give a small linear system for z; the fluid
+        then sees exactly the acceleration the body gets, which removes the added-mass
+        instability of the lagged scheme.
+        """
+        Bd, c = self.boundary, self.c
+        nz = 3 * len(self.bodies)
+        cols, responses = [], []
+        for n, body in enumerate(self.bodies):
+            part = Bd.parts[body.part]
+            k = part.ips
+            r = Bd.s[k] - (part.ref0 + part.state.c)
+            shapes = [np.array([1.0, 0.0]) + 0 * r, np.array([0.0, 1.0]) + 0 * r, np.column_stack([-r[:, 1], r[:, 0]])]
+            for dof in range(3):
+                q = np.zeros(Bd.size)
+                if body.free[dof]:
+                    q[k] = -Bd.d[k] * c.rho0 * np.sum(shapes[dof] * Bd.n[k], axis=1)
+                cols.append((n, dof, q))
+        base = self.pressure_reactions(p0, self.neumann_offset())
+        M = np.zeros((nz, nz))
+        rhs = np.zeros(nz)
+        P = self.particles
+        columns = []
+        for col, (n, dof, q) in enumerate(cols):
+            if not np.any(q):
+                columns.append(None)
+                continue
+            pj, _ = self._solve(A, (B @ q)[unknown], unknown, None)
+            columns.append((pj, q))
+            M[:, col] = -self.pressure_reactions(pj, q, with_offset=False)
+        for n, body in enumerate(self.bodies):
+            visc = self.part_forces_from(self.reaction)[body.part]
+            mass = np.array([body.mass, body.mass, body.props.inertia])
+            for dof in range(3):
+                row = 3 * n + dof
+                if not body.free[dof]:
+                    M[row, :] = 0.0
+                    M[row, row] = 1.0
+                    continue
+                M[row, row] += mass[dof]
+                grav = body.mass * c.g[dof] if dof < 2 else 0.0
+                rhs[row] = visc[dof] + base[row] + grav
+        z = np.linalg.solve(M, rhs)
+        p = p0.copy()
+        for col, entry in enumerate(columns):
+            if entry is not None:
+                p += z[col] * entry[0]
+        self.free_body_acceleration(z=z)
+        return p
+
+    def pressure_reactions(self, p, q, with_offset=True):
+        """(36)-(37) pressure part of (fx, fy, M) on each free body for pressures p and offsets q."""
+        P, Bd = self.particles, self.boundary
+        wq = self.wpairs
+        p_k = self.G @ p + q
+        reaction = np.zeros((Bd.size, 2))
+        wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, Bd.w, p_k, p, P.rho, P.m, reaction)
+        forces = self.part_forces_from(reaction)
+        return np.concatenate([forces[b.part] for b in self.bodies])
 
     def wall_pressure(self, p):
         """(26) integration-point pressure p_k = p_g + d rho (g - a) . n; 0 + offset without fluid."""
@@ -251,13 +337,32 @@ class Model:
 
     def part_forces(self):
         """Force (fx, fy) and torque about the reference point of every wall/body this step."""
+        return self.part_forces_from(self.reaction)
+
+    def part_forces_from(self, reaction):
         B = self.boundary
         out = []
         for p in B.parts:
-            f = self.reaction[p.ips]
+            f = reaction[p.ips]
             r = B.x[p.ips] - (p.ref0 + p.state.c)
             out.append((f[:, 0].sum(), f[:, 1].sum(), float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))))
         return out
+
+    def advance_bodies(self, dt):
+        """(36)-(37) force and moment from the reactions, then (31)-(32) by Euler's method."""
+        for body in self.bodies:
+            fx, fy, torque = self.forces[body.part]
+            body.advance((fx, fy), torque, self.c.g, dt)
+            self.boundary.parts[body.part].state = body.rigid_state()
+
+    def check_overlap(self):
+        if not self.bodies:
+            return
+        from .boundary import overlapping
+
+        hit = overlapping(self.boundary)
+        if hit:
+            raise RunFailure(f"body '{hit[0]}' overlaps '{hit[1]}' (contact is not modelled)")
 
     # -- the step -----------------------------------------------------------------------
     def advance(self, dt) -> StepReport:
@@ -272,10 +377,13 @@ class Model:
             self.particles.p = p
             self.particles.u = self.corrector(u_star, p, dt)  # (5)
             self.move(dt)
+        self.forces = self.part_forces() if self.boundary else []
+        self.advance_bodies(dt)  # (31)-(32) with this step's reactions
         self.time += dt
         self.step += 1
         if self.boundary:
             self.boundary.set_time(self.time)
+            self.check_overlap()
         self.update_neighbours()
         if self.c.shifting > 0.0:
             self.shift(dt)

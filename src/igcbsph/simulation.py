@@ -10,29 +10,39 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .boundary import assemble, bodies_from_config, covered, walls_from_config
 from .errors import CaseError, RunFailure
 from .model import Model, constants_from
-from .output import SnapshotSeries, particle_cells, write_json
+from .output import CsvLog, SnapshotSeries, particle_cells, write_json
 from .particles import from_regions
-from .boundary import assemble, covered, walls_from_config
 from .schema import to_dict
 
 
 def build_model(cfg) -> Model:
+    """Particles on their lattice, walls and bodies as integration points, and the model."""
     c = constants_from(cfg)
     particles = from_regions(cfg.fluid.region, cfg.fluid.spacing, cfg.fluid.density)
     check_inside_domain(particles.x, cfg, "at set-up")
     parts = walls_from_config(cfg, particles.x, c.l0, c.r_e)
+    body_parts, bodies = bodies_from_config(cfg, particles.x, c.l0, c.r_e, len(parts))
+    parts += body_parts
     removed = 0
     if parts:
         hit = covered(particles.x, parts, c.l0)
         removed = int(hit.sum())
         particles = particles.subset(~hit)
         if particles.n == 0:
-            raise CaseError("every fluid particle lies inside a wall: check fluid.region against the walls")
+            raise CaseError("every fluid particle lies inside a wall or body: check fluid.region against them")
     boundary = assemble(parts, c.r_e) if parts else None
-    model = Model(particles, c, cfg.poisson, boundary, cfg.igcb)
+    if boundary is not None and bodies:
+        from .boundary import overlapping
+
+        hit = overlapping(boundary)
+        if hit:
+            raise CaseError(f"body '{hit[0]}' overlaps '{hit[1]}' at the start")
+    model = Model(particles, c, cfg.poisson, boundary, cfg.igcb, bodies, cfg.coupling)
     model.removed_at_setup = removed
+    model.all_bodies = bodies
     return model
 
 
@@ -42,16 +52,10 @@ def check_inside_domain(x, cfg, when):
     out = np.any((x < lo) | (x > hi), axis=1)
     if out.any():
         k = int(np.argmax(out))
-        msg = f"particle {k} at ({x[k, 0]:.4g}, {x[k, 1]:.4g}) is outside the domain {tuple(lo)}-{tuple(hi)} {when}"
-        raise (CaseError if when == "at set-up" else RunFailure)(msg)
-
-
-@dataclass
-class RunStats:
-    steps: int = 0
-    wall_time: float = 0.0
-    phases: dict = field(default_factory=dict)
-    poisson_iterations: list = field(default_factory=list)
+        msg = f"particle {k} at ({x[k, 0]:.4g}, {x[k, 1]:.4g}) is outside the domain {tuple(lo)}-{tuple(hi)}"
+        if when == "at set-up":
+            raise CaseError(f"fluid.region: {msg} at set-up")
+        raise RunFailure(msg)
 
 
 def time_step_limits(cfg, model) -> dict:
@@ -67,6 +71,87 @@ def time_step_limits(cfg, model) -> dict:
     return {"velocity_scale": u, "cfl": cfl, "viscous": visc}
 
 
+@dataclass
+class RunStats:
+    steps: int = 0
+    wall_time: float = 0.0
+    phases: dict = field(default_factory=dict)
+    poisson_iterations: list = field(default_factory=list)
+
+
+class Writers:
+    """Everything a run leaves in OUT: snapshots (.pvd/.vtu) and per-step tables (.csv)."""
+
+    def __init__(self, out: Path, model: Model):
+        self.out = out
+        self.particles = SnapshotSeries(out, "particles")
+        B = model.boundary
+        self.wall_parts = [k for k, p in enumerate(B.parts) if k not in {b.part for b in model.all_bodies}] if B else []
+        self.body_list = model.all_bodies
+        self.walls = SnapshotSeries(out, "walls") if self.wall_parts else None
+        self.bodies = SnapshotSeries(out, "bodies") if self.body_list else None
+        self.walls_csv = CsvLog(out / "walls.csv", ["step", "time", "wall", "fx", "fy", "torque"]) if self.wall_parts else None
+        self.bodies_csv = (
+            CsvLog(out / "bodies.csv", ["step", "time", "body", "x", "y", "theta", "vx", "vy", "omega", "fx", "fy", "torque"])
+            if self.body_list
+            else None
+        )
+
+    def snapshot(self, model, particles, t):
+        P = particles
+        self.particles.write(
+            t, P.x, particle_cells(P.n),
+            point_data={
+                "pressure": P.p.astype(np.float64),
+                "velocity": P.u.astype(np.float64),
+                "density": P.rho.astype(np.float64),
+                "mass": P.m.astype(np.float64),
+                "free_surface": P.surface.astype(np.float64),
+            },
+        )
+        if self.walls:
+            self._meshes(self.walls, model, self.wall_parts, t)
+        if self.bodies:
+            self._meshes(self.bodies, model, [b.part for b in self.body_list], t)
+
+    def _meshes(self, series, model, part_ids, t):
+        """The cells of the given parts where they are now, with the integration-point pressure."""
+        from .motion import place
+
+        B = model.boundary
+        p_wall = getattr(model, "p_wall", np.zeros(B.size))
+        pts, cells, pressure = [], [], []
+        offset = 0
+        for k in part_ids:
+            part = B.parts[k]
+            pts.append(place(part.mesh.points, part.ref0, part.state))
+            cp = np.zeros(len(part.mesh.cells))
+            cnt = np.zeros(len(part.mesh.cells))
+            np.add.at(cp, B.cell[part.ips], p_wall[part.ips])
+            np.add.at(cnt, B.cell[part.ips], 1.0)
+            cells.append(("quad" if part.mesh.cell_type == "quad" else "triangle", part.mesh.cells + offset))
+            pressure.append(np.where(cnt > 0, cp / np.maximum(cnt, 1), 0.0))
+            offset += len(part.mesh.points)
+        series.write(t, np.concatenate(pts), cells, cell_data={"pressure": pressure})
+
+    def rows(self, model):
+        """One row per wall and per body for the step just taken."""
+        k, t = model.step, model.time
+        for w in self.wall_parts:
+            fx, fy, tq = model.forces[w]
+            self.walls_csv.row([k, t, model.boundary.parts[w].name, fx, fy, tq])
+        for b in self.body_list:
+            fx, fy, tq = model.forces[b.part]
+            s = model.boundary.parts[b.part].state
+            x = b.props.centroid + s.c
+            self.bodies_csv.row([k, t, b.name, x[0], x[1], s.theta, s.v[0], s.v[1], s.omega, fx, fy, tq])
+
+    def flush(self):
+        for log in (self.walls_csv, self.bodies_csv):
+            if log:
+                log.flush()
+
+
 class Simulation:
     """Runs a model to cfg.time.end, writing a snapshot every cfg.output.every seconds."""
 
@@ -78,40 +163,28 @@ class Simulation:
         self.model = build_model(cfg)
         self.stats = RunStats()
 
-    def snapshot(self, series, particles, t):
-        P = particles
-        series.write(
-            t,
-            P.x,
-            particle_cells(P.n),
-            point_data={
-                "pressure": P.p.astype(np.float64),
-                "velocity": P.u.astype(np.float64),
-                "density": P.rho.astype(np.float64),
-                "mass": P.m.astype(np.float64),
-                "free_surface": P.surface.astype(np.float64),
-            },
-        )
-
     def run(self):
         cfg, model = self.cfg, self.model
         dt = cfg.time.dt
         n_steps = int(round(cfg.time.end / dt))
         every = max(int(round(cfg.output.every / dt)), 1)
-        series = SnapshotSeries(self.out, "particles")
-        self.snapshot(series, model.particles, 0.0)
+        writers = Writers(self.out, model)
+        writers.snapshot(model, model.particles, 0.0)
         last_good, last_good_t = copy.deepcopy(model.particles), model.time
         status, failure = "completed", None
         t_start = t_print = time.perf_counter()
+        k = 0
         try:
             while model.step < n_steps:
                 k = model.step + 1
                 report = model.advance(dt)
                 self._record(report)
                 self._guard(model)
+                writers.rows(model)
                 last_good, last_good_t = copy.deepcopy(model.particles), model.time
                 if k % every == 0 or k == n_steps:
-                    self.snapshot(series, model.particles, model.time)
+                    writers.snapshot(model, model.particles, model.time)
+                    writers.flush()
                 now = time.perf_counter()
                 if not self.quiet and (now - t_print > 2.0 or k == n_steps):
                     t_print = now
@@ -124,9 +197,13 @@ class Simulation:
         except RunFailure as exc:
             status = "failed"
             failure = f"step {k} (t = {k * dt:.6g} s): {exc}"
-            if series.entries[-1][0] != last_good_t:
-                self.snapshot(series, last_good, last_good_t)  # the last good state stays on disk
+            if writers.particles.entries[-1][0] != last_good_t:
+                writers.particles.write(last_good_t, last_good.x, particle_cells(last_good.n),
+                                        point_data={"pressure": last_good.p, "velocity": last_good.u,
+                                                    "density": last_good.rho, "mass": last_good.m,
+                                                    "free_surface": last_good.surface.astype(np.float64)})
         finally:
+            writers.flush()
             self.stats.wall_time = time.perf_counter() - t_start
             self.stats.steps = model.step
             self.write_run_json(status, failure)
@@ -135,8 +212,8 @@ class Simulation:
         return self.stats
 
     def _record(self, report):
-        for k, v in report.phases.items():
-            self.stats.phases[k] = self.stats.phases.get(k, 0.0) + v
+        for name, v in report.phases.items():
+            self.stats.phases[name] = self.stats.phases.get(name, 0.0) + v
         self.stats.poisson_iterations.append(report.poisson.iterations)
 
     def _guard(self, model):
@@ -144,13 +221,13 @@ class Simulation:
         for name in ("x", "u", "p"):
             a = getattr(P, name)
             if not np.all(np.isfinite(a)):
-                k = int(np.argmax(~np.isfinite(a).reshape(len(a), -1).all(axis=1)))
-                raise RunFailure(f"non-finite {name} at particle {k}")
+                bad = int(np.argmax(~np.isfinite(a).reshape(len(a), -1).all(axis=1)))
+                raise RunFailure(f"non-finite {name} at particle {bad}")
         check_inside_domain(P.x, self.cfg, "")
 
     def write_run_json(self, status, failure):
         it = np.array(self.stats.poisson_iterations, dtype=np.int64)
-        limits = time_step_limits(self.cfg, self.model)
+        model = self.model
         write_json(
             self.out / "run.json",
             {
@@ -158,17 +235,24 @@ class Simulation:
                 "status": status,
                 "failure": failure,
                 "case": to_dict(self.cfg),
-                "particles": int(self.model.particles.n),
+                "particles": int(model.particles.n),
+                "removed_at_setup": int(model.removed_at_setup),
+                "integration_points": int(model.boundary.size) if model.boundary else 0,
+                "bodies": [
+                    {"name": b.name, "area": b.props.area, "mass": b.mass, "centroid": b.props.centroid.tolist(),
+                     "inertia": b.props.inertia}
+                    for b in model.all_bodies
+                ],
                 "steps": int(self.stats.steps),
-                "time": float(self.model.time),
+                "time": float(model.time),
                 "wall_time": float(self.stats.wall_time),
-                "phases": {k: float(v) for k, v in self.stats.phases.items()},
+                "phases": {name: float(v) for name, v in self.stats.phases.items()},
                 "poisson_iterations": {
                     "total": int(it.sum()),
                     "mean": float(it.mean()) if len(it) else 0.0,
                     "max": int(it.max()) if len(it) else 0,
                     "last": int(it[-1]) if len(it) else 0,
                 },
-                "dt_limits": limits,
+                "dt_limits": time_step_limits(self.cfg, model),
             },
         )
