@@ -101,9 +101,13 @@ class ISPH:
 @dataclass(frozen=True)
 class Poisson:
     solver: str = key("bicgstab", "Krylov solver of the pressure Poisson system", choices=("bicgstab", "gmres", "direct"))
-    preconditioner: str = key("amg", "preconditioner", choices=("amg", "ilu", "jacobi", "none"))
+    preconditioner: str = key(
+        "amg", "preconditioner: 'amg' (classical Ruge-Stueben), 'sa-amg' (smoothed aggregation), 'ilu', 'jacobi', 'none'",
+        choices=("amg", "sa-amg", "ilu", "jacobi", "none"),
+    )
     tolerance: float = key(1.0e-8, "relative residual at which the solve stops", check=in_range(1e-14, 1e-2))
     max_iterations: int = key(500, "iterations before the solve is declared failed", check=positive)
+    preconditioner_reuse: int = key(10, "steps a preconditioner is kept before it is rebuilt (1: every step)", check=positive)
 
 
 @dataclass(frozen=True)

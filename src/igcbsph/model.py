@@ -100,6 +100,8 @@ class Model:
         self.time = 0.0
         self.step = 0
         self._timer = {}
+        self.preconditioners = pressure.PreconditionerCache(poisson_cfg)
+        self.response, self.response_age = [], 0  # pressure responses to unit body accelerations
         self.reaction = np.zeros((boundary.size if self.boundary else 0, 2))
         if self.boundary:
             self.boundary.set_time(0.0)
@@ -212,15 +214,17 @@ class Model:
                 b -= b.mean()
             A = A.tocsr()
         with self._phase("poisson_solve"):
+            A = self.preconditioners.solver(A)
             p, report = self._solve(A, b[unknown], unknown, P.p[unknown])
+            self.preconditioners.report(report.iterations)
             if pinned:
                 p -= p.mean()
             if coupled:
-                p = self.solve_body_accelerations(A, B, unknown, p)
+                p = self.solve_body_accelerations(A, B, unknown, p, b[unknown])
         return p, report
 
-    def _solve(self, A, b, unknown, x0):
-        p_new, report = pressure.solve(A, b, x0, self.poisson_cfg)
+    def _solve(self, solver, b, unknown, x0):
+        p_new, report = solver.solve(b, x0)
         if not report.converged:
             raise RunFailure(
                 f"pressure Poisson solve did not converge (residual {report.residual:.2e} after {report.iterations} iterations)"
@@ -238,43 +242,48 @@ class Model:
             part.state.alpha = float(a[2])
         self.boundary.place()
 
-    def solve_body_accelerations(self, A, B, unknown, p0):
+    def solve_body_accelerations(self, A, B, unknown, p0, b0):
         """The bodies' accelerations solved together with the pressure (strong coupling).
 
-        The Neumann offset (26) is linear in each body's acceleration (ax, ay, alpha), so the
+        The Neumann offset (26) is linear in each body's acceleration z = (ax, ay, alpha), so the
         pressure is p0 + sum_j P_j z_j with A P_j = B Q_j, and so are the reactions on the body.
         Equations (31)-(32) with those reactions give a small linear system for z; the fluid
-        then sees exactly the acceleration the body gets, which removes the added-mass
-        instability of the lagged scheme.
+        then sees the acceleration the body gets, which removes the added-mass instability of
+        the lagged scheme. The responses P_j change slowly with the geometry: they are solved
+        afresh every poisson.preconditioner_reuse steps, and in between a last solve with the
+        final z restores the Poisson equation to its tolerance.
         """
         Bd, c = self.boundary, self.c
         nz = 3 * len(self.bodies)
-        cols, responses = [], []
+        fresh = self.response_age >= self.poisson_cfg.preconditioner_reuse or len(self.response) != nz or any(
+            r is not None and len(r) != len(unknown) for r in self.response
+        )
+        if fresh:
+            self.response, self.response_age = [None] * nz, 0
+        self.response_age += 1
+        base = self.pressure_reactions(p0, self.neumann_offset())
+        M = np.zeros((nz, nz))
+        rhs = np.zeros(nz)
+        offsets = []
         for n, body in enumerate(self.bodies):
             part = Bd.parts[body.part]
             k = part.ips
             r = Bd.s[k] - (part.ref0 + part.state.c)
-            shapes = [np.array([1.0, 0.0]) + 0 * r, np.array([0.0, 1.0]) + 0 * r, np.column_stack([-r[:, 1], r[:, 0]])]
+            shapes = (np.array([1.0, 0.0]), np.array([0.0, 1.0]), np.column_stack([-r[:, 1], r[:, 0]]))
             for dof in range(3):
+                col = 3 * n + dof
                 q = np.zeros(Bd.size)
-                if body.free[dof]:
-                    q[k] = -Bd.d[k] * c.rho0 * np.sum(shapes[dof] * Bd.n[k], axis=1)
-                cols.append((n, dof, q))
-        base = self.pressure_reactions(p0, self.neumann_offset())
-        M = np.zeros((nz, nz))
-        rhs = np.zeros(nz)
-        P = self.particles
-        columns = []
-        for col, (n, dof, q) in enumerate(cols):
-            if not np.any(q):
-                columns.append(None)
-                continue
-            pj, _ = self._solve(A, (B @ q)[unknown], unknown, None)
-            columns.append((pj, q))
-            M[:, col] = -self.pressure_reactions(pj, q, with_offset=False)
+                if not body.free[dof]:
+                    offsets.append(None)
+                    continue
+                q[k] = -Bd.d[k] * c.rho0 * np.sum(shapes[dof] * Bd.n[k], axis=1)
+                offsets.append(q)
+                if self.response[col] is None:
+                    self.response[col], _ = self._solve(A, (B @ q)[unknown], unknown, None)
+                M[:, col] = -self.pressure_reactions(self.response[col], q)
+        visc = self.part_forces_from(self.reaction)
         for n, body in enumerate(self.bodies):
-            visc = self.part_forces_from(self.reaction)[body.part]
-            mass = np.array([body.mass, body.mass, body.props.inertia])
+            mass = (body.mass, body.mass, body.props.inertia)
             for dof in range(3):
                 row = 3 * n + dof
                 if not body.free[dof]:
@@ -283,16 +292,22 @@ class Model:
                     continue
                 M[row, row] += mass[dof]
                 grav = body.mass * c.g[dof] if dof < 2 else 0.0
-                rhs[row] = visc[dof] + base[row] + grav
+                rhs[row] = visc[body.part][dof] + base[row] + grav
         z = np.linalg.solve(M, rhs)
         p = p0.copy()
-        for col, entry in enumerate(columns):
-            if entry is not None:
-                p += z[col] * entry[0]
+        for col, q in enumerate(offsets):
+            if q is not None:
+                p += z[col] * self.response[col]
+        if not fresh:
+            b = b0.copy()
+            for col, q in enumerate(offsets):
+                if q is not None:
+                    b += z[col] * (B @ q)[unknown]
+            p, _ = self._solve(A, b, unknown, p[unknown])
         self.free_body_acceleration(z=z)
         return p
 
-    def pressure_reactions(self, p, q, with_offset=True):
+    def pressure_reactions(self, p, q):
         """(36)-(37) pressure part of (fx, fy, M) on each free body for pressures p and offsets q."""
         P, Bd = self.particles, self.boundary
         wq = self.wpairs

@@ -71,33 +71,92 @@ def fluid_matrix(pairs, m, unknown):
     return sp.csr_matrix((data, indices, indptr), shape=(nu, nu)), local
 
 
+class Solver:
+    """A Poisson matrix prepared once per step (preconditioner or factorization), for one or
+    several right-hand sides."""
+
+    def __init__(self, matrix, cfg, precond=None):
+        self.matrix = matrix.tocsr()
+        self.cfg = cfg
+        self.lu = None
+        self.precond = precond
+        if matrix.shape[0] == 0:
+            return
+        if cfg.solver == "direct":
+            self.lu = spla.splu(self.matrix.tocsc())
+        elif precond is None:
+            self.precond = preconditioner(self.matrix, cfg.preconditioner)
+
+    def solve(self, rhs, x0=None) -> tuple[np.ndarray, PoissonSolve]:
+        """Solve matrix x = rhs to cfg.tolerance (relative residual)."""
+        matrix, cfg = self.matrix, self.cfg
+        n = matrix.shape[0]
+        norm_b = np.linalg.norm(rhs)
+        if n == 0 or norm_b == 0.0:
+            return np.zeros(n), PoissonSolve(0, 0.0, True)
+        if self.lu is not None:
+            x = self.lu.solve(rhs)
+            res = np.linalg.norm(rhs - matrix @ x) / norm_b
+            return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(cfg.tolerance, 1e-10)))
+        count = [0]
+
+        def callback(_):
+            count[0] += 1
+
+        method = spla.bicgstab if cfg.solver == "bicgstab" else spla.gmres
+        kwargs = {"restart": 50, "callback_type": "pr_norm"} if cfg.solver == "gmres" else {}
+        x, info = method(
+            matrix, rhs, x0=x0, rtol=cfg.tolerance, atol=0.0, maxiter=cfg.max_iterations, M=self.precond,
+            callback=callback, **kwargs
+        )
+        res = np.linalg.norm(rhs - matrix @ x) / norm_b
+        ok = info == 0 and bool(np.isfinite(res))
+        # scipy's bicgstab returns from a half step without calling back: that is still an iteration
+        started = x0 is None or np.linalg.norm(rhs - matrix @ x0) > cfg.tolerance * norm_b
+        return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
+
+
 def solve(matrix, rhs, x0, cfg) -> tuple[np.ndarray, PoissonSolve]:
     """Solve matrix x = rhs to cfg.tolerance (relative) with cfg.solver and cfg.preconditioner."""
-    n = matrix.shape[0]
-    norm_b = np.linalg.norm(rhs)
-    if n == 0 or norm_b == 0.0:
-        return np.zeros(n), PoissonSolve(0, 0.0, True)
-    if cfg.solver == "direct":
-        x = spla.spsolve(matrix.tocsc(), rhs)
-        res = np.linalg.norm(rhs - matrix @ x) / norm_b
-        return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(cfg.tolerance, 1e-10)))
-    precond = preconditioner(matrix, cfg.preconditioner)
-    count = [0]
+    return Solver(matrix, cfg).solve(rhs, x0)
 
-    def callback(_):
-        count[0] += 1
 
-    method = spla.bicgstab if cfg.solver == "bicgstab" else spla.gmres
-    kwargs = {"restart": 50, "callback_type": "pr_norm"} if cfg.solver == "gmres" else {}
-    x, info = method(
-        matrix, rhs, x0=x0, rtol=cfg.tolerance, atol=0.0, maxiter=cfg.max_iterations, M=precond,
-        callback=callback, **kwargs
-    )
-    res = np.linalg.norm(rhs - matrix @ x) / norm_b
-    ok = info == 0 and bool(np.isfinite(res))
-    # scipy's bicgstab returns from a half step without calling back: that is still an iteration
-    started = x0 is None or np.linalg.norm(rhs - matrix @ x0) > cfg.tolerance * norm_b
-    return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
+class PreconditionerCache:
+    """Keeps a preconditioner for some steps: the matrix of the next step differs little, so the
+    old hierarchy still preconditions it well, and its set-up is the costliest part of a solve.
+
+    It is rebuilt when the system size changes, after `reuse` steps, or when a solve needs more
+    than twice the iterations of the first solve after the last rebuild.
+    """
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.precond = None
+        self.size = -1
+        self.age = 0
+        self.first_iterations = None
+
+    def solver(self, matrix) -> Solver:
+        cfg = self.cfg
+        stale = (
+            self.precond is None
+            or matrix.shape[0] != self.size
+            or self.age >= cfg.preconditioner_reuse
+        )
+        if cfg.solver == "direct" or cfg.preconditioner == "none":
+            return Solver(matrix, cfg)
+        if stale:
+            self.precond = preconditioner(matrix.tocsr(), cfg.preconditioner)
+            self.size, self.age, self.first_iterations = matrix.shape[0], 0, None
+        self.age += 1
+        return Solver(matrix, cfg, self.precond)
+
+    def report(self, iterations):
+        """Iterations of this step's main solve: too many and the next step rebuilds."""
+        if self.first_iterations is None:
+            self.first_iterations = max(iterations, 1)
+        elif iterations > 2 * self.first_iterations + 2:
+            self.age = self.cfg.preconditioner_reuse
 
 
 def preconditioner(matrix, kind):
@@ -111,5 +170,8 @@ def preconditioner(matrix, kind):
         return spla.LinearOperator(matrix.shape, matvec=ilu.solve)
     import pyamg
 
-    ml = pyamg.smoothed_aggregation_solver(matrix, symmetry="nonsymmetric", max_coarse=500)
+    if kind == "sa-amg":
+        ml = pyamg.smoothed_aggregation_solver(matrix, symmetry="nonsymmetric", max_coarse=500)
+    else:  # classical Ruge-Stueben AMG: the cheaper set-up and fewer iterations here (benchmarks/)
+        ml = pyamg.ruge_stuben_solver(matrix, max_coarse=500)
     return ml.aspreconditioner(cycle="V")
