@@ -170,3 +170,12 @@ def test_periodic_axis_with_one_cell_and_three_cells():
         b = box((0, 0), (n_cells * R_E, 5 * R_E), (True, False))
         x = random_points(rng, 80, b.lower, b.length)
         assert_equal_to_brute_force(x, x, b, exclude_self=True)
+
+
+def test_far_outlier_keeps_the_grid_small_and_the_search_exact():
+    """One point a million spacings away must not allocate a million^2 cells."""
+    rng = np.random.default_rng(11)
+    b = box((0, 0), (1.0, 1.0), (False, False))
+    x = random_points(rng, 300, b.lower, b.length)
+    x[0] = (1.0e6, -1.0e6)
+    assert_equal_to_brute_force(x, x, b, exclude_self=True)

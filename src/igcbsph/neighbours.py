@@ -67,6 +67,16 @@ def _grid(xs, xq, r_e, lower, length, periodic):
             origin[a] = lo
             size[a] = r_e
             ncell[a] = int(np.floor((hi - lo) / r_e)) + 1
+    # a few points far away (a splash, a diverging run) must not make the grid huge: larger
+    # cells keep the search exact, only slower
+    budget = 4 * (xs.shape[0] + xq.shape[0]) + 1024
+    while ncell[0] * ncell[1] > budget:
+        for a in range(2):
+            if not periodic[a] and ncell[a] > 1:
+                size[a] *= 2.0
+                ncell[a] = (ncell[a] + 1) // 2 + 1
+        if (periodic[0] or ncell[0] <= 1) and (periodic[1] or ncell[1] <= 1):
+            break
     return origin, size, ncell
 
 

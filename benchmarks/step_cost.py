@@ -1,0 +1,135 @@
+"""Cost of one step, per phase, for still water of 16,000 and 64,000 particles on 1 and 2 threads.
+
+Run:  python benchmarks/step_cost.py [--steps 50] [--sizes 16000 64000] [--threads 1 2]
+        [--walls] [--solver bicgstab] [--preconditioner amg]
+
+The water column is 200 x 80 particles at l0 = 5 mm (16,000) or 400 x 160 (64,000), with
+periodic sides and a free surface above and below (--walls puts it in a mesh tank instead).
+Each configuration runs in its own process so the numba thread count is fresh; JIT compile time
+(the first step of a process with an empty cache) is reported apart from the median step times.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+CASE = """
+[case]
+name = "still_water"
+[fluid]
+spacing = {l0}
+viscosity = 1.0e-6
+[[fluid.region]]
+shape = "rectangle"
+lower = [0.0, 0.0]
+size = [{w}, {h}]
+[domain]
+lower = [0.0, {ylo}]
+upper = [{w}, {yhi}]
+periodic = [{periodic}, false]
+[poisson]
+solver = "{solver}"
+preconditioner = "{precond}"
+[time]
+dt = 5.0e-4
+end = 1.0
+[output]
+every = 1.0
+"""
+
+TANK = """
+[[wall]]
+name = "tank"
+[wall.mesh]
+type = "tank"
+lower = [0.0, 0.0]
+size = [{w}, {tank_h}]
+"""
+
+
+def child(args):
+    """One configuration: time the steps of a model in this process."""
+    import tempfile
+
+    import numpy as np
+
+    from igcbsph import config
+    from igcbsph.simulation import build_model
+
+    n = args.size
+    nx = 200 if n == 16000 else int(round((n / 0.4) ** 0.5 * 1.0))
+    ny = n // nx
+    l0 = 0.005
+    w, h = nx * l0, ny * l0
+    text = CASE.format(l0=l0, w=w, h=h, ylo=-1.0 if not args.walls else -0.1, yhi=h + 1.0,
+                       periodic="false" if args.walls else "true", solver=args.solver, precond=args.preconditioner)
+    if args.walls:
+        text += TANK.format(w=w, tank_h=h * 1.3)
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
+        fh.write(text)
+    cfg = config.load(fh.name)
+    t0 = time.perf_counter()
+    model = build_model(cfg)
+    model.advance(cfg.time.dt)
+    first = time.perf_counter() - t0
+    for _ in range(5):  # warm-up: caches, preconditioner cycle
+        model.advance(cfg.time.dt)
+    steps, phases = [], {}
+    for _ in range(args.steps):
+        t = time.perf_counter()
+        r = model.advance(cfg.time.dt)
+        steps.append(time.perf_counter() - t)
+        for k, v in r.phases.items():
+            phases.setdefault(k, []).append(v)
+    out = {
+        "particles": model.particles.n,
+        "threads": int(os.environ.get("NUMBA_NUM_THREADS", "0")),
+        "first_step": first,
+        "median_step": float(np.median(steps)),
+        "phases": {k: float(np.median(v)) for k, v in phases.items()},
+    }
+    print("RESULT " + json.dumps(out))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=50)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[16000, 64000])
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--walls", action="store_true")
+    ap.add_argument("--solver", default="bicgstab")
+    ap.add_argument("--preconditioner", default="amg")
+    ap.add_argument("--size", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.size:
+        return child(args)
+    # compile once so that the timed processes load the cached kernels
+    t = time.perf_counter()
+    subprocess.run([sys.executable, __file__, "--size", "16000", "--steps", "1", "--solver", args.solver,
+                    "--preconditioner", args.preconditioner] + (["--walls"] if args.walls else []),
+                   check=True, capture_output=True)
+    compile_s = time.perf_counter() - t
+    rows = []
+    for n in args.sizes:
+        for th in args.threads:
+            env = dict(os.environ, NUMBA_NUM_THREADS=str(th), OMP_NUM_THREADS=str(th), OPENBLAS_NUM_THREADS=str(th))
+            cmd = [sys.executable, __file__, "--size", str(n), "--steps", str(args.steps), "--solver", args.solver,
+                   "--preconditioner", args.preconditioner] + (["--walls"] if args.walls else [])
+            res = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+            line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")][-1]
+            rows.append(json.loads(line[7:]))
+    print(f"first process (JIT compile + cache write + set-up + 1 step): {compile_s:.1f} s")
+    print(f"solver {args.solver} + {args.preconditioner}, {'mesh tank' if args.walls else 'periodic sides'}, "
+          f"median over {args.steps} steps after 5 warm-up steps")
+    names = ["neighbours", "operators", "poisson_assembly", "poisson_solve"]
+    print(f"{'particles':>9} {'threads':>7} {'step ms':>8} " + " ".join(f"{n[:14]:>14}" for n in names) + f" {'1st step s':>10}")
+    for r in rows:
+        print(f"{r['particles']:>9} {r['threads']:>7} {r['median_step'] * 1e3:8.1f} "
+              + " ".join(f"{r['phases'].get(n, 0.0) * 1e3:14.1f}" for n in names) + f" {r['first_step']:10.2f}")
+
+
+if __name__ == "__main__":
+    main()

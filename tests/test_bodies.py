@@ -1,0 +1,76 @@
+"""Rigid bodies: mass properties by quadrature (33)-(35) and momentum conservation (42)-(43)."""
+
+import numpy as np
+import pytest
+
+from helpers import example_model
+from igcbsph.bodies import mass_properties
+from igcbsph.meshes import box, disk
+
+
+@pytest.mark.parametrize("n_ip", [1, 4])
+def test_disk_mass_properties_converge(n_ip):
+    """A, x_G, I of the O-grid disk tend to pi R^2, the centre and pi rho R^4 / 2 (second order)."""
+    R, rho, c = 0.05, 800.0, np.array([0.3, 0.7])
+    errors = []
+    for cell in (0.01, 0.005, 0.0025):
+        mp = mass_properties(disk(c, R, cell), n_ip, rho)
+        errors.append((abs(mp.area / (np.pi * R**2) - 1), abs(mp.inertia / (np.pi * rho * R**4 / 2) - 1)))
+        assert np.linalg.norm(mp.centroid - c) < 1e-12
+    errors = np.array(errors)
+    assert errors[-1, 0] < 2e-3 and errors[-1, 1] < 4e-3
+    assert np.all(errors[1:] < 0.4 * errors[:-1])  # halving the cell at least 2.5x better
+
+
+def test_box_mass_properties_are_exact():
+    mp = mass_properties(box((1.0, 2.0), (0.3, 0.1), 0.01), 4, 500.0)
+    assert mp.area == pytest.approx(0.03, rel=1e-12)
+    np.testing.assert_allclose(mp.centroid, [1.15, 2.05], rtol=1e-12)
+    assert mp.inertia == pytest.approx(500.0 * 0.03 * (0.3**2 + 0.1**2) / 12, rel=1e-12)
+
+
+def momentum(model):
+    P = model.particles
+    total = (P.m[:, None] * P.u).sum(axis=0)
+    for b in model.bodies:
+        total = total + b.mass * b.v
+    return total
+
+
+@pytest.fixture(scope="module")
+def dropped_cylinder():
+    """The paper's case, coarse (l0 = 0.01 m) and short (60 steps): fluid, tank and body."""
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.01", "time.dt=0.001", "time.end=0.06")
+    return cfg, model
+
+
+def test_momentum_changes_by_gravity_and_the_fixed_walls_only(dropped_cylinder):
+    """Every step: d(fluid + body momentum) = dt (weight of everything - force on the tank)."""
+    cfg, model = dropped_cylinder
+    g = np.array(cfg.physics.gravity)
+    dt = cfg.time.dt
+    weight = model.particles.m.sum() * g + sum(b.mass * g for b in model.bodies)
+    for _ in range(60):
+        before = momentum(model)
+        model.advance(dt)
+        tank_force = np.array(model.forces[0][:2])  # force of the fluid on the tank
+        expected = dt * (weight - tank_force)
+        change = momentum(model) - before
+        scale = dt * (np.abs(weight).sum() + np.abs(tank_force).sum())
+        assert np.abs(change - expected).max() <= 1e-10 * scale
+
+
+def test_reactions_balance_the_wall_forces_on_the_fluid():
+    """The forces walls and bodies exert on the fluid plus their reactions sum to zero (42)."""
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.01", "time.dt=0.001")
+    for _ in range(5):
+        P = model.particles
+        u0 = P.u.copy()
+        model.advance(cfg.time.dt)
+    # the fluid's momentum change in the last step, less gravity and internal (zero-sum) forces,
+    # is the wall and body force on it; the reactions must be its negative
+    P = model.particles
+    on_fluid = (P.m[:, None] * (P.u - u0)).sum(axis=0) / cfg.time.dt - P.m.sum() * np.array(cfg.physics.gravity)
+    reactions = model.reaction.sum(axis=0)
+    scale = np.abs(model.reaction).sum()
+    assert np.abs(on_fluid + reactions).max() <= 1e-10 * scale

@@ -1,0 +1,83 @@
+"""Still water in a mesh tank (the walls issue): hydrostatic pressure, wall force, no penetration.
+
+Water 0.5 m wide and H = 0.3 m deep. The test runs l0 = 0.01 m (1,500 particles) instead of the
+example's 5 mm, at dt = 1e-3 s (CFL 0.25 h / sqrt(2 g H) = 1.1e-3 s), to the same thresholds.
+"""
+
+import numpy as np
+import pytest
+
+from helpers import example_model, particles_inside_parts
+
+RHO, G, H, W = 1000.0, 9.8, 0.3, 0.5
+
+
+def run(n_ip, end=2.0):
+    cfg, model = example_model(
+        "hydrostatic_tank.toml", "fluid.spacing=0.01", "time.dt=0.001", f"time.end={end}",
+        f"wall.0.integration_points={n_ip}",
+    )
+    dt, l0 = cfg.time.dt, cfg.fluid.spacing
+    errors, near_errors, forces, speeds, inside = [], [], [], [], 0
+    while model.time < end - 1e-9:
+        model.advance(dt)
+        P = model.particles
+        inside = max(inside, particles_inside_parts(model))
+        if model.time >= 1.0 - 1e-9:
+            speeds.append(np.linalg.norm(P.u, axis=1).max())
+        if model.time >= 1.5 - 1e-9 and model.step % 50 == 0:  # snapshots every 0.05 s
+            err = np.abs(P.p - RHO * G * (H - P.x[:, 1])) / (RHO * G * H)
+            x, y = P.x[:, 0], P.x[:, 1]
+            near = (x < 3 * l0) | (x > W - 3 * l0) | (y < 3 * l0)
+            errors.append(err.mean())
+            near_errors.append(err[near].mean())
+            forces.append(model.forces[0][1])
+    return dict(error=np.mean(errors), near=np.mean(near_errors), force=np.array(forces),
+                speed=max(speeds), inside=inside, weight=RHO * G * W * H)
+
+
+@pytest.fixture(scope="module", params=[1, 4], ids=["1ip", "4ip"])
+def still_water(request):
+    return run(request.param)
+
+
+def test_pressure_is_hydrostatic(still_water):
+    assert still_water["error"] <= 0.02
+    assert still_water["near"] <= 0.05
+
+
+def test_walls_carry_the_weight(still_water):
+    # the fluid pushes the walls down: fy of the walls is minus the weight of the water
+    rel = np.abs(-still_water["force"] / still_water["weight"] - 1.0)
+    assert rel.max() <= 0.01
+
+
+def test_water_comes_to_rest_and_stays_out_of_the_walls(still_water):
+    assert still_water["speed"] < 0.01 * np.sqrt(G * H)
+    assert still_water["inside"] == 0
+
+
+def first_step_slope(*overrides):
+    """SPEC 5.8: from a lattice at rest (alpha = 0) the first pressure has the hydrostatic slope."""
+    cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.01", "time.dt=0.001",
+                               "isph.alpha=0", *overrides)
+    x0 = model.particles.x.copy()
+    model.advance(cfg.time.dt)
+    P = model.particles
+    interior = (x0[:, 0] > 0.1) & (x0[:, 0] < 0.4) & (x0[:, 1] < 0.25)
+    return np.polyfit(x0[interior, 1], P.p[interior], 1)[0] / (-RHO * G)
+
+
+@pytest.mark.parametrize("n_ip", [1, 4])
+def test_first_step_has_the_hydrostatic_slope(n_ip):
+    assert first_step_slope(f"wall.0.integration_points={n_ip}") == pytest.approx(1.0, abs=0.02)
+
+
+def test_mirrored_divergence_velocity_doubles_the_first_slope():
+    """SPEC 5.1 confirmed: the paper's mirrored u* in (22) counts the wall twice."""
+    assert first_step_slope("igcb.divergence_velocity=mirror") > 1.5
+
+
+def test_shepard_ghosts_under_read_the_slope():
+    """SPEC 5.2 confirmed: one-sided Shepard ghosts next to the wall give about 0.77 of the slope."""
+    assert first_step_slope("igcb.ghost=shepard") < 0.9
