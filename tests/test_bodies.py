@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from helpers import example_model
+from helpers import example_model, particles_inside_parts
 from igcbsph.bodies import mass_properties
 from igcbsph.meshes import box, disk
 
@@ -74,3 +74,71 @@ def test_reactions_balance_the_wall_forces_on_the_fluid():
     reactions = model.reaction.sum(axis=0)
     scale = np.abs(model.reaction).sum()
     assert np.abs(on_fluid + reactions).max() <= 1e-10 * scale
+
+
+def released(density, end):
+    """The submerged cylinder example at l0 = 0.01 m, run to `end`; (model, max particles inside)."""
+    cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.01", "time.dt=0.001",
+                               f"body.0.density={density}")
+    inside = 0
+    while model.time < end - 1e-9:
+        model.advance(cfg.time.dt)
+        if model.step % 10 == 0:
+            inside = max(inside, particles_inside_parts(model))
+    return model, inside
+
+
+@pytest.mark.parametrize("density, direction", [(1200.0, -1.0), (500.0, 1.0)])
+def test_heavy_body_sinks_and_light_body_rises(density, direction):
+    """From rest, fully submerged, for 0.25 s: the start-up acceleration of a cylinder is
+    (rho_f - rho_r) g / (rho_r + rho_f) (its added mass is rho_f pi R^2); with drag it covers
+    more than half that distance, straight up or down, with no fluid particle entering it."""
+    end = 0.25
+    model, inside = released(density, end)
+    body = model.bodies[0]
+    dy = body.x[1] - body.props.centroid[1]
+    accel = abs(1000.0 - density) * 9.8 / (density + 1000.0)
+    assert direction * dy > 0.5 * 0.5 * accel * end**2
+    assert abs(body.x[0] - body.props.centroid[0]) < 1e-3 * abs(dy)
+    assert inside == 0
+
+
+@pytest.mark.xfail(strict=True, reason="the neutral cylinder sinks 0.49 l0 in 2 s at l0 = 0.01 m (0.1 l0 allowed): "
+                   "its buoyancy falls ~0.3 % short of its quadrature weight; see the bodies issue notes")
+def test_neutrally_buoyant_cylinder_stays():
+    model, inside = released(1000.0, end=2.0)
+    body = model.bodies[0]
+    assert np.linalg.norm(body.x - body.props.centroid) < 0.1 * 0.01
+    assert abs(np.degrees(body.theta)) < 0.1
+    assert inside == 0
+
+
+@pytest.fixture(scope="module")
+def paper_case():
+    """The paper's case, coarse (l0 = 0.01 m) and short (0.6 s)."""
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.01", "time.dt=0.001")
+    n0, body = model.particles.n, model.bodies[0]
+    mass0 = body.mass
+    y, inside = [], 0
+    while model.time < 0.6 - 1e-9:
+        model.advance(cfg.time.dt)
+        y.append(body.x[1])
+        if model.step % 10 == 0:
+            inside = max(inside, particles_inside_parts(model))
+    return dict(model=model, y=np.array(y), inside=inside, n0=n0, mass0=mass0)
+
+
+def test_paper_case_sinks_then_turns_back(paper_case):
+    """The cylinder falls in deeper than its radius, is stopped by buoyancy and starts back up;
+    the particle count and the body's mass do not change."""
+    y, body = paper_case["y"], paper_case["model"].bodies[0]
+    lowest = int(np.argmin(y))
+    assert y[lowest] < body.props.centroid[1] - 0.05
+    assert 0 < lowest < len(y) - 1 and y[-1] > y[lowest] + 0.005
+    assert paper_case["model"].particles.n == paper_case["n0"] and body.mass == paper_case["mass0"]
+
+
+@pytest.mark.xfail(strict=True, reason="at l0 = 0.01 m up to 12 particles enter the cylinder during the water entry "
+                   "(0.06-0.14 s) with the paper's Neumann condition; igcb.neumann = projection cuts it to 2")
+def test_paper_case_keeps_the_fluid_out_of_the_cylinder(paper_case):
+    assert paper_case["inside"] == 0

@@ -209,5 +209,5 @@ def covered(x, parts, l0):
         seg = p.all_segments0 if p.motion is None else p.all_segments0
         hit |= inside(x, seg)
         _, _, dist = closest_points(x, seg, search_radius=l0)
-        hit |= dist < 0.5 * l0
+        hit |= dist < 0.5 * l0 * (1.0 - 1e-9)  # a lattice row at exactly l0/2 stays
     return hit

@@ -46,6 +46,9 @@ class Fluid:
     spacing: float = key(0.005, "l0, initial particle spacing [m]; the lattice is generated from it", check=positive)
     density: float = key(1000.0, "rho0, reference density [kg/m^3]", check=positive)
     viscosity: float = key(1.0e-3, "nu, kinematic viscosity [m^2/s]", check=non_negative)
+    relaxation_steps: int = key(
+        200, "iterations of particle relaxation at set-up where walls or bodies cut the lattice (0: none)", check=non_negative
+    )
     region: tuple[Region, ...] = key((), "a region filled with fluid particles on a square lattice of spacing l0")
 
     def validate(self):
@@ -216,6 +219,13 @@ class IGCB:
         "integration-point velocity in the divergence (22): 'copy' the ghost's u* (no jump in the "
         "normal component, SPEC 5.1) or 'mirror' it by the wall condition (the paper)",
         choices=("copy", "mirror"),
+    )
+    neumann: str = key(
+        "paper",
+        "wall pressure gradient in (26): 'paper' rho (g - a_wall) . n (25), or 'projection' "
+        "rho/dt (u*_g - v_wall^{n+1}) . n, which equals (25) for fluid that does not cross the wall "
+        "and pushes back fluid that does",
+        choices=("projection", "paper"),
     )
 
 

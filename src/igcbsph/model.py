@@ -97,6 +97,8 @@ class Model:
         self.boundary = boundary if boundary is not None and boundary.size else None
         self.ghost_mode = GHOST_IDS[igcb.ghost] if igcb else HYBRID
         self.copy_divergence = igcb is None or igcb.divergence_velocity == "copy"
+        self.projection_neumann = igcb is not None and igcb.neumann == "projection"
+        self._u_star_g, self._dt = None, None
         self.time = 0.0
         self.step = 0
         self._timer = {}
@@ -144,9 +146,18 @@ class Model:
         return np.where(B.no_slip[:, None], B.v - rel, slip)  # (29)-(30) R = -I
 
     def neumann_offset(self):
-        """(26) p_k = p_g + d rho (g - a_wall) . n: the part that does not depend on p."""
+        """(26) p_k = p_g + d dp/dn: the part of the integration-point pressure not depending on p.
+
+        'paper': dp/dn = rho (g - a_wall) . n (25). 'projection': dp/dn = rho/dt (u*_g - v^{n+1}) . n,
+        the Neumann condition of the projection, which is (25) when the fluid does not cross the
+        wall and pushes back a particle that does (v^{n+1} = v + dt a_wall).
+        """
         B, c = self.boundary, self.c
-        return B.d * c.rho0 * np.sum((c.g - B.a) * B.n, axis=1)
+        if self.projection_neumann and self._u_star_g is not None:
+            dn = np.sum(((self._u_star_g - B.v) / self._dt - B.a) * B.n, axis=1)
+        else:
+            dn = np.sum((c.g - B.a) * B.n, axis=1)
+        return B.d * c.rho0 * dn
 
     def predictor(self, dt):
         """(3) u* = u^n + dt (nu lap u^n + g), lap u with its wall part (21)."""
@@ -167,6 +178,8 @@ class Model:
             # SPEC 5.1: the mirror counts the wall twice (the Neumann condition already does)
             u_k = self.wall_velocity(u_star, condition=not self.copy_divergence)
             div += wop.divergence(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, u_k, u_star)
+        if self.boundary and self.projection_neumann:
+            self._u_star_g, self._dt = self.wall_velocity(u_star, condition=False), dt
         drho = c.rho_ref - P.rho
         if c.alpha_compression_near_surface:
             # SPEC 5.4: truncated kernels under the surface read as expansion; use compression only there

@@ -171,7 +171,7 @@ def preconditioner(matrix, kind):
     import pyamg
 
     if kind == "sa-amg":
-        ml = pyamg.smoothed_aggregation_solver(matrix, symmetry="nonsymmetric", max_coarse=500)
+        ml = pyamg.smoothed_aggregation_solver(matrix, symmetry="nonsymmetric", max_coarse=500, coarse_solver="splu")
     else:  # classical Ruge-Stueben AMG: the cheaper set-up and fewer iterations here (benchmarks/)
-        ml = pyamg.ruge_stuben_solver(matrix, max_coarse=500)
+        ml = pyamg.ruge_stuben_solver(matrix, max_coarse=500, coarse_solver="splu")
     return ml.aspreconditioner(cycle="V")

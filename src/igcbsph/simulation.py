@@ -15,6 +15,7 @@ from .errors import CaseError, RunFailure
 from .model import Model, constants_from
 from .output import CsvLog, SnapshotSeries, particle_cells, write_json
 from .particles import from_regions
+from .relax import free_surface_of_lattice, relax
 from .schema import to_dict
 
 
@@ -27,6 +28,7 @@ def build_model(cfg) -> Model:
     body_parts, bodies = bodies_from_config(cfg, particles.x, c.l0, c.r_e, len(parts))
     parts += body_parts
     removed = 0
+    lattice_x, lattice_m = particles.x, particles.m
     if parts:
         hit = covered(particles.x, parts, c.l0)
         removed = int(hit.sum())
@@ -37,10 +39,13 @@ def build_model(cfg) -> Model:
     if boundary is not None and bodies:
         from .boundary import overlapping
 
-        hit = overlapping(boundary)
-        if hit:
-            raise CaseError(f"body '{hit[0]}' overlaps '{hit[1]}' at the start")
+        pair = overlapping(boundary)
+        if pair:
+            raise CaseError(f"body '{pair[0]}' overlaps '{pair[1]}' at the start")
     model = Model(particles, c, cfg.poisson, boundary, cfg.igcb, bodies, cfg.coupling)
+    if boundary is not None and cfg.fluid.relaxation_steps > 0 and removed > 0:
+        frozen = free_surface_of_lattice(lattice_x, lattice_m, boundary, c)[~hit]
+        relax(model, frozen, cfg.fluid.relaxation_steps)
     model.removed_at_setup = removed
     model.all_bodies = bodies
     return model

@@ -1,0 +1,22 @@
+"""Every example case file is valid and builds (the figures they produce are tested elsewhere)."""
+
+import pytest
+
+from helpers import EXAMPLES
+from igcbsph import config
+from igcbsph.simulation import build_model
+
+CASES = sorted(p.name for p in EXAMPLES.glob("*.toml"))
+
+
+def test_the_examples_are_there():
+    assert {"cylinder_drop.toml", "taylor_green.toml", "elliptical_drop.toml", "hydrostatic_tank.toml"} <= set(CASES)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_example_loads_and_builds(name):
+    cfg = config.load(EXAMPLES / name)
+    # coarser than the example (the spacing doubled) to keep this quick; walls stay r_e thick
+    model = build_model(config.load(EXAMPLES / name, [f"fluid.spacing={2 * cfg.fluid.spacing}", "fluid.relaxation_steps=5"]))
+    assert model.particles.n > 0
+    assert cfg.time.dt <= cfg.time.end and cfg.output.every > 0
