@@ -106,22 +106,27 @@ def main():
     args = ap.parse_args()
     if args.size:
         return child(args)
-    # compile once so that the timed processes load the cached kernels
+    # compile once into an empty cache (the JIT cost a new user pays once), then time the
+    # processes that load the cached kernels
+    import tempfile
+
+    cache = tempfile.mkdtemp(prefix="numba-cache-")
     t = time.perf_counter()
     subprocess.run([sys.executable, __file__, "--size", "16000", "--steps", "1", "--solver", args.solver,
                     "--preconditioner", args.preconditioner] + (["--walls"] if args.walls else []),
-                   check=True, capture_output=True)
+                   check=True, capture_output=True, env=dict(os.environ, NUMBA_CACHE_DIR=cache))
     compile_s = time.perf_counter() - t
     rows = []
     for n in args.sizes:
         for th in args.threads:
-            env = dict(os.environ, NUMBA_NUM_THREADS=str(th), OMP_NUM_THREADS=str(th), OPENBLAS_NUM_THREADS=str(th))
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(th), OMP_NUM_THREADS=str(th),
+                       OPENBLAS_NUM_THREADS=str(th))
             cmd = [sys.executable, __file__, "--size", str(n), "--steps", str(args.steps), "--solver", args.solver,
                    "--preconditioner", args.preconditioner] + (["--walls"] if args.walls else [])
             res = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
             line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")][-1]
             rows.append(json.loads(line[7:]))
-    print(f"first process (JIT compile + cache write + set-up + 1 step): {compile_s:.1f} s")
+    print(f"first process, empty numba cache (JIT compile + set-up + 1 step): {compile_s:.1f} s")
     print(f"solver {args.solver} + {args.preconditioner}, {'mesh tank' if args.walls else 'periodic sides'}, "
           f"median over {args.steps} steps after 5 warm-up steps")
     names = ["neighbours", "operators", "poisson_assembly", "poisson_solve"]
