@@ -216,7 +216,7 @@ class Model:
                 if coupled:
                     self.free_body_acceleration(zero=True)  # unknowns now: solved with p below
                 b += B @ self.neumann_offset()
-                weight += c.rho0 * wop.coefficient_sum(wq.start, wq.j, wq.f, Bd.w)
+                weight += c.rho0 * op.coefficient_sum(wq.start, wq.j, wq.f, Bd.w)  # the same sum, areas for masses
             if mirror:
                 near = op.any_neighbour(q.start, q.j, P.surface)
                 missing = np.maximum(c.lattice_f_sum - weight, 0.0)

@@ -129,7 +129,9 @@ def any_neighbour(start, j, flag):
 
 @numba.njit(cache=True, parallel=True)
 def coefficient_sum(start, j, f, m):
-    """-sum_j m_j f_ij: the Laplacian's weight of particle i, short of a full lattice's at a surface."""
+    """-sum_j m_j f_ij: the Laplacian's weight of particle i, short of a full lattice's at a surface.
+
+    With wall pairs and areas w_k for m it is the walls' share (a rho0 factor short)."""
     n = len(start) - 1
     out = np.empty(n)
     for i in numba.prange(n):

@@ -23,19 +23,6 @@ def volume_sum(start, k, w, area):
 
 
 @numba.njit(cache=True, parallel=True)
-def coefficient_sum(start, k, f, area):
-    """-sum_k w_k f_ik, the walls' share of the Laplacian weight of particle i."""
-    n = len(start) - 1
-    out = np.empty(n)
-    for i in numba.prange(n):
-        s = 0.0
-        for p in range(start[i], start[i + 1]):
-            s -= area[k[p]] * f[p]
-        out[i] = s
-    return out
-
-
-@numba.njit(cache=True, parallel=True)
 def divergence(start, k, x_ik, f, area, u_k, u):
     """(22) sum_k w_k (u_k - u_i) . grad_i W_ik."""
     n = len(start) - 1
