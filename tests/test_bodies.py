@@ -138,7 +138,6 @@ def test_paper_case_sinks_then_turns_back(paper_case):
     assert paper_case["model"].particles.n == paper_case["n0"] and body.mass == paper_case["mass0"]
 
 
-@pytest.mark.xfail(strict=True, reason="at l0 = 0.01 m up to 12 particles enter the cylinder during the water entry "
-                   "(0.06-0.14 s) with the paper's Neumann condition; igcb.neumann = projection cuts it to 2")
 def test_paper_case_keeps_the_fluid_out_of_the_cylinder(paper_case):
+    """No fluid particle inside the cylinder or the tank at any step (checked every 10 steps)."""
     assert paper_case["inside"] == 0

@@ -197,14 +197,14 @@ def dam():
     return {l0: dam_break(l0, dt) for l0, dt in DAM_RUNS}
 
 
-@pytest.mark.xfail(strict=True, reason="solver: water leaks into the bottom wall under the surge, see dam_break.toml")
+@pytest.mark.xfail(strict=True, reason="front error 5.5 % at a/20 but 9.7 % at a/40: within 10 %, but it does not "
+                   "shrink when l0 is halved (see dam_break.toml)")
 def test_dam_break_front_matches_martin_moyce_and_converges(dam):
     coarse, fine = (dam[l0] for l0, _ in DAM_RUNS)
     assert fine["error"] <= DAM_TOL, f"front errors {fine['rel']} at a/40 (tolerance {DAM_TOL})"
     assert fine["error"] < coarse["error"], f"front error {coarse['error']:.3f} at a/20, {fine['error']:.3f} at a/40"
 
 
-@pytest.mark.xfail(strict=True, reason="solver: water leaks into the bottom wall under the surge, see dam_break.toml")
 def test_dam_break_water_stays_out_of_the_walls(dam):
     for l0, _ in DAM_RUNS:
         assert dam[l0]["in_wall"] == 0, f"l0 = {l0}: {dam[l0]['in_wall']} particles inside the tank wall"

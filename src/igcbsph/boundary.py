@@ -8,7 +8,7 @@ from . import meshes
 from .errors import CaseError
 from .motion import RigidState, place, point_kinematics, prescribed, rotation
 from .quadrature import integration_points
-from .surface import closest_points, fluid_facing_segments, inside, segments
+from .surface import closest_points, inside, segments
 
 
 @dataclass
@@ -90,7 +90,9 @@ def mesh_of(spec, name, l0, r_e, where):
     """The cells of a [[wall]] or [[body]] mesh table."""
     cell = spec.cell or l0
     if spec.type == "tank":
-        thickness = max(spec.thickness, r_e)
+        # 2 r_e by default: every integration point the fluid reaches is then nearer the inside
+        # face than the outside one, so its ghost lies in the fluid
+        thickness = spec.thickness or 2.0 * r_e
         if spec.thickness and spec.thickness < r_e:
             raise CaseError(f"{where}.mesh.thickness: {spec.thickness} is thinner than r_e = {r_e:.4g} m")
         return meshes.tank(spec.lower, spec.size, thickness, cell, closed_top=spec.closed_top, name=name)
@@ -121,7 +123,18 @@ def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, fl
     if mesh.cell_type == "quad" and n_ip not in (1, 4) or mesh.cell_type == "triangle" and n_ip not in (1, 3):
         raise CaseError(f"{where}.integration_points: {n_ip} is not a rule for {mesh.cell_type} cells (quad: 1 or 4, triangle: 1 or 3)")
     all_seg = segments(mesh)
-    seg = fluid_facing_segments(mesh, fluid_x, reach=r_e) if facing_only else all_seg
+    seg = all_seg
+    if facing_only is not None:
+        # faces on a periodic boundary of the domain are cuts, not surfaces: the wall goes on
+        # through them (a channel wall spanning the periodic length)
+        lower, upper, periodic = facing_only
+        cut = np.zeros(len(seg), dtype=np.bool_)
+        for a in range(2):
+            if periodic[a]:
+                for edge in (lower[a], upper[a]):
+                    tol = 1e-9 * max(1.0, abs(upper[a] - lower[a]))
+                    cut |= (np.abs(seg[:, 0, a] - edge) < tol) & (np.abs(seg[:, 1, a] - edge) < tol)
+        seg = seg[~cut]
     if len(seg) == 0:
         raise CaseError(f"{where}: no face of the mesh has fluid within r_e of it")
     ref0 = np.array(reference, dtype=np.float64) if reference is not None else centroid(mesh)
@@ -159,7 +172,8 @@ def walls_from_config(cfg, fluid_x, l0, r_e):
         mesh = mesh_of(wall.mesh, wall.name, l0, r_e, where)
         parts.append(
             make_part(wall.name, mesh, wall.condition == "no-slip", wall.integration_points, wall.reference,
-                      wall.motion, wall.motion.surface_velocity, fluid_x, r_e, where, facing_only=True)
+                      wall.motion, wall.motion.surface_velocity, fluid_x, r_e, where,
+                      facing_only=(cfg.domain.lower, cfg.domain.upper, cfg.domain.periodic))
         )
     return parts
 
@@ -178,7 +192,7 @@ def bodies_from_config(cfg, fluid_x, l0, r_e, first_part):
         motion = spec.motion if spec.prescribed else None
         parts.append(
             make_part(spec.name, mesh, spec.condition == "no-slip", spec.integration_points, props.centroid,
-                      motion, (0.0, 0.0), None, r_e, where, facing_only=False)
+                      motion, (0.0, 0.0), None, r_e, where, facing_only=None)
         )
         free = np.array([d not in spec.fixed for d in ("x", "y", "theta")])
         body = Body(spec.name, first_part + k, spec.density, props, free,

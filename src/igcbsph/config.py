@@ -139,7 +139,7 @@ class MeshSpec:
     type: str = key("tank", "mesh: a built-in generator or a gmsh file", choices=("tank", "box", "disk", "annulus", "gmsh"))
     lower: Vec2 = key((0.0, 0.0), "tank: lower-left corner of the inside; box: lower-left corner [m]")
     size: Vec2 = key((1.0, 1.0), "tank: width and height of the inside; box: width and height [m]", check=each(positive))
-    thickness: float = key(0.0, "tank: wall thickness [m]; 0: r_e (the least the model allows)", check=non_negative)
+    thickness: float = key(0.0, "tank: wall thickness [m], at least r_e; 0: 2 r_e (then no point the fluid sees is nearer the outside)", check=non_negative)
     closed_top: bool = key(False, "tank: close the top too")
     center: Vec2 = key((0.0, 0.0), "disk, annulus: centre [m]")
     radius: float = key(0.05, "disk: radius; annulus: outer radius [m]", check=positive)
@@ -219,6 +219,12 @@ class IGCB:
         "integration-point velocity in the divergence (22): 'copy' the ghost's u* (no jump in the "
         "normal component, SPEC 5.1) or 'mirror' it by the wall condition (the paper)",
         choices=("copy", "mirror"),
+    )
+    keep_out: float = key(
+        0.25,
+        "a particle whose move ends inside a wall or closer than this many l0 to it is put back there, "
+        "its approach velocity removed and the impulse given to the wall (0: off, the paper)",
+        check=in_range(0.0, 0.5),
     )
     neumann: str = key(
         "paper",

@@ -99,6 +99,8 @@ class Model:
         self.copy_divergence = igcb is None or igcb.divergence_velocity == "copy"
         self.projection_neumann = igcb is not None and igcb.neumann == "projection"
         self._u_star_g, self._dt = None, None
+        self.wall_gap = igcb.keep_out * c.l0 if igcb is not None else 0.0
+        self.kept_out = 0
         self.time = 0.0
         self.step = 0
         self._timer = {}
@@ -345,10 +347,15 @@ class Model:
         return u_star + dt * acc
 
     def move(self, dt):
-        """x^{n+1} = x^n + dt u^{n+1}, then periodic wrap."""
+        """x^{n+1} = x^n + dt u^{n+1}, then periodic wrap; optionally no crossing of walls."""
         P = self.particles
+        x_old = P.x
         P.x = P.x + dt * P.u
         self.wrap_periodic()
+        if self.boundary and self.wall_gap > 0.0:
+            from .impermeability import keep_out
+
+            self.kept_out = keep_out(self, x_old, dt, self.wall_gap)
 
     def wrap_periodic(self):
         P, box = self.particles, self.c.box

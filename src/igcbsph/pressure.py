@@ -166,8 +166,11 @@ def preconditioner(matrix, kind):
         inv = 1.0 / matrix.diagonal()
         return spla.LinearOperator(matrix.shape, matvec=lambda v: inv * v)
     if kind == "ilu":
-        ilu = spla.spilu(matrix.tocsc(), drop_tol=1e-4, fill_factor=10)
-        return spla.LinearOperator(matrix.shape, matvec=ilu.solve)
+        try:
+            ilu = spla.spilu(matrix.tocsc(), drop_tol=1e-4, fill_factor=10)
+            return spla.LinearOperator(matrix.shape, matvec=ilu.solve)
+        except RuntimeError:  # an exactly singular factor: AMG does not need one
+            kind = "amg"
     import pyamg
 
     if kind == "sa-amg":

@@ -1,0 +1,48 @@
+"""Walls that fluid cannot cross: a particle whose move would end inside a wall or body, or
+closer to its surface than a set distance, is put back at that distance with its velocity
+toward the wall (relative to the wall) removed. The impulse goes to the nearest integration
+point as a reaction, so fluid plus walls and bodies still conserve momentum exactly.
+
+The paper has no such guard: the pressure term alone keeps the fluid out, which fails under a
+fast surge along a wall (the dam break) and at a body's water entry.
+"""
+
+import numpy as np
+
+from .motion import point_kinematics
+from .surface import closest_points, inside
+
+
+def keep_out(model, x_old, dt, gap):
+    """Correct the particles that a step took into a wall or within `gap` of its surface."""
+    P, B = model.particles, model.boundary
+    wq = model.wpairs
+    near = np.nonzero(np.diff(wq.start) > 0)[0]  # particles with an integration point in reach
+    if len(near) == 0:
+        return 0
+    moved = 0
+    for part in B.parts:
+        seg = B.part_segments(part)
+        x = P.x[near]
+        s, n, dist = closest_points(x, seg, search_radius=model.c.r_e)  # n = (x - s) / dist
+        into = inside(x, seg)
+        bad = into | (dist < gap)
+        if not bad.any():
+            continue
+        idx = near[bad]
+        # outward normal, from the surface into the fluid: x - s points inward for points inside
+        n_out = np.where(into[bad, None], -n[bad], n[bad])
+        v_wall, _ = point_kinematics(s[bad], part.ref0, part.state)
+        v_wall = v_wall + part.surface_velocity
+        rel = P.u[idx] - v_wall
+        un = np.sum(rel * n_out, axis=1)
+        du = -np.minimum(un, 0.0)[:, None] * n_out  # remove the approach, keep the rest
+        P.x[idx] = s[bad] + gap * n_out
+        P.u[idx] += du
+        # the impulse m du goes to the nearest integration point as the opposite reaction
+        for i, d in zip(idx, du):
+            a, b = wq.start[i], wq.start[i + 1]
+            k = wq.j[a + int(np.argmin(wq.r[a:b]))]
+            model.reaction[k] -= P.m[i] * d / dt
+        moved += len(idx)
+    return moved
