@@ -175,7 +175,24 @@ def walls_from_config(cfg, fluid_x, l0, r_e):
                       wall.motion, wall.motion.surface_velocity, fluid_x, r_e, where,
                       facing_only=(cfg.domain.lower, cfg.domain.upper, cfg.domain.periodic))
         )
+    drop_covered_faces(parts, l0)
     return parts
+
+
+def drop_covered_faces(parts, l0):
+    """A face that lies against another wall (a lid on the side walls of a tank) is no surface:
+    the fluid can never be in front of it."""
+    for p in parts:
+        seg = p.segments0
+        mid = 0.5 * (seg[:, 0] + seg[:, 1])
+        d = seg[:, 1] - seg[:, 0]
+        outward = np.column_stack([d[:, 1], -d[:, 0]]) / np.hypot(d[:, 0], d[:, 1])[:, None]
+        front = mid + 1e-3 * l0 * outward
+        covered_by_other = np.zeros(len(seg), dtype=np.bool_)
+        for other in parts:
+            if other is not p:
+                covered_by_other |= inside(front, other.all_segments0)
+        p.segments0 = seg[~covered_by_other]
 
 
 def bodies_from_config(cfg, fluid_x, l0, r_e, first_part):
