@@ -103,7 +103,7 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
     assert inside == 0
 
 
-@pytest.mark.xfail(strict=True, reason="the neutral cylinder sinks 0.49 l0 in 2 s at l0 = 0.01 m (0.1 l0 allowed): "
+@pytest.mark.xfail(strict=True, reason="the neutral cylinder sinks 0.66 l0 and turns 0.16 deg in 2 s at l0 = 0.01 m (0.1 l0, 0.1 deg allowed): "
                    "its buoyancy falls ~0.3 % short of its quadrature weight; see the bodies issue notes")
 def test_neutrally_buoyant_cylinder_stays():
     model, inside = released(1000.0, end=2.0)
