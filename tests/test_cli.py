@@ -169,3 +169,21 @@ def test_tiny_run_writes_its_results(tmp_path):
     proc = igcbsph(*args, "--overwrite", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert len(sorted(out.glob("particles_*.vtu"))) == len(vtus)
+
+
+def test_run_that_fails_stops_with_one_line_and_keeps_its_results(tmp_path):
+    """A particle leaving the domain stops the run: exit 3, one line naming the step, no
+    traceback, and the snapshots written so far (the last good state last) stay readable."""
+    out = tmp_path / "out"
+    case = Path(__file__).resolve().parents[1] / "src" / "igcbsph" / "examples" / "elliptical_drop.toml"
+    res = igcbsph("run", str(case), "--out", str(out), "--quiet", "--set", "fluid.spacing=0.2",
+                  "--set", "domain.lower=[-1.1, -1.1]", "--set", "domain.upper=[1.1, 1.1]",
+                  "--set", "time.end=0.004", cwd=tmp_path)
+    assert res.returncode == 3
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("igcbsph: run failed: step ") and "outside the domain" in lines[0]
+    assert "Traceback" not in res.stderr + res.stdout
+    snaps = read_pvd(out / "particles.pvd")
+    last = meshio.read(snaps[-1][1])
+    assert np.all(np.abs(last.points[:, :2]) <= 1.1)  # the last good state, inside the domain
+    assert json.loads((out / "run.json").read_text())["status"] == "failed"

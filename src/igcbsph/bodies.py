@@ -40,6 +40,7 @@ class Body:
     omega: float = 0.0
     a: np.ndarray = None
     alpha: float = 0.0
+    prescribed: bool = False  # moved by its [body.motion], not by the fluid
 
     def __post_init__(self):
         self.v = np.zeros(2) if self.v is None else np.asarray(self.v, dtype=np.float64)

@@ -118,16 +118,16 @@ def centroid(mesh):
     return (ip.x * ip.w[:, None]).sum(axis=0) / ip.w.sum()
 
 
-def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, fluid_x, r_e, where, facing_only):
+def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, r_e, where, periodic_cut):
     mesh = meshes.check_cells(mesh)
     if mesh.cell_type == "quad" and n_ip not in (1, 4) or mesh.cell_type == "triangle" and n_ip not in (1, 3):
         raise CaseError(f"{where}.integration_points: {n_ip} is not a rule for {mesh.cell_type} cells (quad: 1 or 4, triangle: 1 or 3)")
     all_seg = segments(mesh)
     seg = all_seg
-    if facing_only is not None:
+    if periodic_cut is not None:
         # faces on a periodic boundary of the domain are cuts, not surfaces: the wall goes on
         # through them (a channel wall spanning the periodic length)
-        lower, upper, periodic = facing_only
+        lower, upper, periodic = periodic_cut
         cut = np.zeros(len(seg), dtype=np.bool_)
         for a in range(2):
             if periodic[a]:
@@ -165,15 +165,15 @@ def assemble(parts, r_e) -> Boundary:
     return b
 
 
-def walls_from_config(cfg, fluid_x, l0, r_e):
+def walls_from_config(cfg, l0, r_e):
     parts = []
     for k, wall in enumerate(cfg.wall):
         where = f"wall[{k}] ({wall.name})"
         mesh = mesh_of(wall.mesh, wall.name, l0, r_e, where)
         parts.append(
             make_part(wall.name, mesh, wall.condition == "no-slip", wall.integration_points, wall.reference,
-                      wall.motion, wall.motion.surface_velocity, fluid_x, r_e, where,
-                      facing_only=(cfg.domain.lower, cfg.domain.upper, cfg.domain.periodic))
+                      wall.motion, wall.motion.surface_velocity, r_e, where,
+                      periodic_cut=(cfg.domain.lower, cfg.domain.upper, cfg.domain.periodic))
         )
     drop_covered_faces(parts, l0)
     return parts
@@ -195,7 +195,7 @@ def drop_covered_faces(parts, l0):
         p.segments0 = seg[~covered_by_other]
 
 
-def bodies_from_config(cfg, fluid_x, l0, r_e, first_part):
+def bodies_from_config(cfg, l0, r_e, first_part):
     """Parts and dynamic states of the [[body]] tables; mass properties from (33)-(35)."""
     from .bodies import Body, mass_properties
 
@@ -209,13 +209,12 @@ def bodies_from_config(cfg, fluid_x, l0, r_e, first_part):
         motion = spec.motion if spec.prescribed else None
         parts.append(
             make_part(spec.name, mesh, spec.condition == "no-slip", spec.integration_points, props.centroid,
-                      motion, (0.0, 0.0), None, r_e, where, facing_only=None)
+                      motion, (0.0, 0.0), r_e, where, periodic_cut=None)
         )
         free = np.array([d not in spec.fixed for d in ("x", "y", "theta")])
         body = Body(spec.name, first_part + k, spec.density, props, free,
                     cfg.coupling.integrator == "symplectic", props.centroid.copy(),
-                    v=np.array(spec.velocity) * free[:2], omega=spec.omega * free[2])
-        body.prescribed = spec.prescribed
+                    v=np.array(spec.velocity) * free[:2], omega=spec.omega * free[2], prescribed=spec.prescribed)
         bodies.append(body)
     return parts, bodies
 
@@ -237,7 +236,7 @@ def covered(x, parts, l0):
     """Fluid points inside a part's cells or within l0/2 of them (removed at set-up)."""
     hit = np.zeros(len(x), dtype=np.bool_)
     for p in parts:
-        seg = p.all_segments0 if p.motion is None else p.all_segments0
+        seg = p.all_segments0
         hit |= inside(x, seg)
         _, _, dist = closest_points(x, seg, search_radius=l0)
         hit |= dist < 0.5 * l0 * (1.0 - 1e-9)  # a lattice row at exactly l0/2 stays

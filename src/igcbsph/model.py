@@ -89,7 +89,8 @@ class Model:
 
     def __init__(self, particles: Particles, c: Constants, poisson_cfg, boundary=None, igcb=None, bodies=(), coupling=None):
         self.particles = particles
-        self.bodies = [b for b in bodies if not getattr(b, "prescribed", False)]
+        self.all_bodies = list(bodies)
+        self.bodies = [b for b in bodies if not b.prescribed]  # those the fluid moves
         # the bodies' accelerations solved with the pressure (default) or lagged a step (the paper)
         self.implicit_bodies = coupling is None or coupling.scheme == "implicit"
         self.c = c

@@ -24,8 +24,8 @@ def build_model(cfg) -> Model:
     c = constants_from(cfg)
     particles = from_regions(cfg.fluid.region, cfg.fluid.spacing, cfg.fluid.density)
     check_inside_domain(particles.x, cfg, "at set-up")
-    parts = walls_from_config(cfg, particles.x, c.l0, c.r_e)
-    body_parts, bodies = bodies_from_config(cfg, particles.x, c.l0, c.r_e, len(parts))
+    parts = walls_from_config(cfg, c.l0, c.r_e)
+    body_parts, bodies = bodies_from_config(cfg, c.l0, c.r_e, len(parts))
     parts += body_parts
     removed = 0
     lattice_x, lattice_m = particles.x, particles.m
@@ -47,7 +47,6 @@ def build_model(cfg) -> Model:
         frozen = free_surface_of_lattice(lattice_x, lattice_m, boundary, c)[~hit]
         relax(model, frozen, cfg.fluid.relaxation_steps)
     model.removed_at_setup = removed
-    model.all_bodies = bodies
     return model
 
 
@@ -57,7 +56,8 @@ def check_inside_domain(x, cfg, when):
     out = np.any((x < lo) | (x > hi), axis=1)
     if out.any():
         k = int(np.argmax(out))
-        msg = f"particle {k} at ({x[k, 0]:.4g}, {x[k, 1]:.4g}) is outside the domain {tuple(lo)}-{tuple(hi)}"
+        msg = (f"particle {k} at ({x[k, 0]:.4g}, {x[k, 1]:.4g}) is outside the domain "
+               f"({lo[0]:g}, {lo[1]:g})-({hi[0]:g}, {hi[1]:g})")
         if when == "at set-up":
             raise CaseError(f"fluid.region: {msg} at set-up")
         raise RunFailure(msg)
