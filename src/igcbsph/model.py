@@ -105,12 +105,16 @@ class Model:
         self.time = 0.0
         self.step = 0
         self._timer = {}
-        self.preconditioners = pressure.PreconditionerCache(poisson_cfg)
-        self.response, self.response_age = [], 0  # pressure responses to unit body accelerations
+        self.reset_caches()
         self.reaction = np.zeros((boundary.size if self.boundary else 0, 2))
         if self.boundary:
             self.boundary.set_time(0.0)
         self.update_neighbours()
+
+    def reset_caches(self):
+        """Forget what is reused across steps: the preconditioner, the bodies' pressure responses."""
+        self.preconditioners = pressure.PreconditionerCache(self.poisson_cfg)
+        self.response, self.response_age = [], 0  # pressure responses to unit body accelerations
 
     # -- pieces of the step, each one equation -------------------------------------------
     def update_neighbours(self):

@@ -26,6 +26,14 @@ class SnapshotSeries:
         self.name = name
         self.entries: list[tuple[float, str]] = []
 
+    def resume(self, upto: float):
+        """Continue an existing series: keep its snapshots up to time upto (those after it are
+        from beyond the checkpoint and will be written again)."""
+        pvd = self.folder / f"{self.name}.pvd"
+        if pvd.exists():
+            self.entries = [(t, f.name) for t, f in read_pvd(pvd) if t <= upto * (1 + 1e-12) + 1e-300]
+        self._write_pvd()
+
     def write(self, t: float, points: np.ndarray, cells: list, point_data=None, cell_data=None):
         fname = f"{self.name}_{len(self.entries):05d}.vtu"
         pts = np.zeros((len(points), 3))
@@ -65,16 +73,33 @@ def read_pvd(path) -> list[tuple[float, Path]]:
 class CsvLog:
     """A CSV table appended row by row and flushed, so what was written survives a crash."""
 
-    def __init__(self, path: Path, columns: list[str]):
+    def __init__(self, path: Path, columns: list[str], upto_step: int | None = None):
+        """A new table, or (upto_step given) the existing one cut after the rows of that step."""
         self.path = Path(path)
-        self.fh = open(self.path, "w")
-        self.fh.write(",".join(columns) + "\n")
+        header = ",".join(columns) + "\n"
+        if upto_step is None or not self.path.exists():
+            self.fh = open(self.path, "w")
+            self.fh.write(header)
+            return
+        kept = [header]
+        with open(self.path) as fh:
+            lines = fh.readlines()
+        for line in lines[1:]:
+            fields = line.rstrip("\n").split(",")
+            # a row cut short by a crash, or one from beyond the checkpoint, goes
+            if not line.endswith("\n") or len(fields) != len(columns) or int(fields[0]) > upto_step:
+                break
+            kept.append(line)
+        atomic_write_text(self.path, "".join(kept))
+        self.fh = open(self.path, "a")
 
     def row(self, values):
         self.fh.write(",".join(f"{v:.12g}" if isinstance(v, float) else str(v) for v in values) + "\n")
 
-    def flush(self):
+    def flush(self, sync=False):
         self.fh.flush()
+        if sync:
+            os.fsync(self.fh.fileno())
 
     def close(self):
         self.fh.close()

@@ -135,6 +135,7 @@ class PreconditionerCache:
         self.size = -1
         self.age = 0
         self.first_iterations = None
+        self.matrix = None  # the matrix the preconditioner was built from (for checkpoints)
 
     def solver(self, matrix) -> Solver:
         cfg = self.cfg
@@ -146,7 +147,8 @@ class PreconditionerCache:
         if cfg.solver == "direct" or cfg.preconditioner == "none":
             return Solver(matrix, cfg)
         if stale:
-            self.precond = preconditioner(matrix.tocsr(), cfg.preconditioner)
+            self.matrix = matrix.tocsr()
+            self.precond = preconditioner(self.matrix, cfg.preconditioner)
             self.size, self.age, self.first_iterations = matrix.shape[0], 0, None
         self.age += 1
         return Solver(matrix, cfg, self.precond)
@@ -157,6 +159,25 @@ class PreconditionerCache:
             self.first_iterations = max(iterations, 1)
         elif iterations > 2 * self.first_iterations + 2:
             self.age = self.cfg.preconditioner_reuse
+
+
+    def state(self) -> dict:
+        """What rebuilds this cache exactly: the matrix of the last rebuild, its age and iterations."""
+        if self.matrix is None:
+            return {}
+        A = self.matrix
+        return {"data": A.data, "indices": A.indices, "indptr": A.indptr, "shape": np.array(A.shape),
+                "age": np.array(self.age), "first_iterations": np.array(-1 if self.first_iterations is None else self.first_iterations)}
+
+    def restore(self, state: dict):
+        """The cache as state() saw it: the same matrix gives the same (deterministic) hierarchy."""
+        if not state:
+            return
+        self.matrix = sp.csr_matrix((state["data"], state["indices"], state["indptr"]), shape=tuple(state["shape"]))
+        self.precond = preconditioner(self.matrix, self.cfg.preconditioner)
+        self.size, self.age = self.matrix.shape[0], int(state["age"])
+        first = int(state["first_iterations"])
+        self.first_iterations = None if first < 0 else first
 
 
 def preconditioner(matrix, kind):

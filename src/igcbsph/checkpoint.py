@@ -1,0 +1,138 @@
+"""Checkpoints: the state a step depends on, saved atomically and loaded back bit for bit.
+
+A model is rebuilt from its case and then given the saved state: particle positions,
+velocities, pressures and masses, every wall's and body's rigid state, the step and the time.
+Everything else (neighbour lists, densities, ghost weights) is recomputed from the positions,
+as the end of every step does. What is reused across steps is saved too: the matrix the
+preconditioner was last built from (the hierarchy is rebuilt from it, deterministically) and
+the bodies' pressure responses, so a resumed run takes the same steps as one that went on.
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CaseError
+
+VERSION = 1
+NAME = "checkpoint.npz"
+# keys a resumed run may change: how far it goes and what it writes
+RESUMABLE_CHANGES = ("time.end", "output.every", "output.checkpoint")
+BODY_FIELDS = ("x", "theta", "v", "omega", "a", "alpha")
+STATE_FIELDS = ("c", "theta", "v", "omega", "a", "alpha")
+
+
+def save(path: Path, model, case: dict, extra: dict):
+    """Write the model's state to path through a temporary file, synced, then renamed."""
+    P = model.particles
+    data = {
+        "version": np.array(VERSION),
+        "case": np.array(json.dumps(case, sort_keys=True)),
+        "extra": np.array(json.dumps(extra)),
+        "step": np.array(model.step),
+        "time": np.array(model.time),
+        "kept_out": np.array(model.kept_out),
+        "x": P.x, "u": P.u, "p": P.p, "m": P.m,
+    }
+    if model.boundary:
+        for k, part in enumerate(model.boundary.parts):
+            for f in STATE_FIELDS:
+                data[f"part{k}_{f}"] = np.asarray(getattr(part.state, f))
+        data["p_wall"] = getattr(model, "p_wall", np.zeros(model.boundary.size))
+    for k, body in enumerate(model.all_bodies):
+        for f in BODY_FIELDS:
+            data[f"body{k}_{f}"] = np.asarray(getattr(body, f))
+    for name, v in model.preconditioners.state().items():
+        data[f"precond_{name}"] = v
+    data["response_age"] = np.array(model.response_age)
+    data["response_saved"] = np.array([r is not None for r in model.response], dtype=np.bool_)
+    for k, r in enumerate(model.response):
+        if r is not None:
+            data[f"response{k}"] = r
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    _sync_folder(path.parent)
+
+
+def _sync_folder(folder):
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def read(path: Path) -> dict:
+    """The arrays of a checkpoint file, or a CaseError naming what is wrong with it."""
+    if not path.exists():
+        raise CaseError(f"{path}: no checkpoint to resume from")
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            data = {k: f[k] for k in f.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise CaseError(f"{path}: unreadable checkpoint ({exc})") from None
+    if int(data.get("version", -1)) != VERSION:
+        raise CaseError(f"{path}: checkpoint format {int(data.get('version', -1))}, this igcbsph reads {VERSION}")
+    return data
+
+
+def check_case(data: dict, case: dict, path: Path):
+    """A resumed run must be the same case; only RESUMABLE_CHANGES may differ."""
+    saved = json.loads(str(data["case"]))
+    case = json.loads(json.dumps(case))  # tuples as lists, as saved
+    for dotted in _differences(saved, case):
+        if dotted not in RESUMABLE_CHANGES:
+            raise CaseError(f"{path}: the case differs from the checkpointed run at '{dotted}'; only "
+                            f"{', '.join(RESUMABLE_CHANGES)} may change on resume")
+
+
+def _differences(a, b, prefix=""):
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            yield from _differences(a.get(k), b.get(k), f"{prefix}{k}.")
+    elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for k, (x, y) in enumerate(zip(a, b)):
+            yield from _differences(x, y, f"{prefix}{k}.")
+    elif a != b:
+        yield prefix.rstrip(".")
+
+
+def restore(model, data: dict):
+    """Give a freshly built model the checkpointed state and recompute what follows from it."""
+    P = model.particles
+    P.x, P.u, P.p, P.m = (np.array(data[k]) for k in ("x", "u", "p", "m"))
+    P.rho = np.zeros(len(P.m))
+    P.surface = np.zeros(len(P.m), dtype=np.bool_)
+    model.step = int(data["step"])
+    model.time = float(data["time"])
+    model.kept_out = int(data["kept_out"])
+    for k, body in enumerate(model.all_bodies):
+        for f in BODY_FIELDS:
+            v = data[f"body{k}_{f}"]
+            setattr(body, f, float(v) if v.ndim == 0 else np.array(v))
+    if model.boundary:
+        for k, part in enumerate(model.boundary.parts):
+            st = part.state
+            for f in STATE_FIELDS:
+                v = data[f"part{k}_{f}"]
+                setattr(st, f, float(v) if v.ndim == 0 else np.array(v))
+        model.p_wall = np.array(data["p_wall"])
+        model.boundary.set_time(model.time)
+    model.reaction = np.zeros((model.boundary.size if model.boundary else 0, 2))
+    model.reset_caches()
+    model.preconditioners.restore({k[len("precond_"):]: v for k, v in data.items() if k.startswith("precond_")})
+    model.response = [np.array(data[f"response{k}"]) if saved else None for k, saved in enumerate(data["response_saved"])]
+    model.response_age = int(data["response_age"])
+    model.update_neighbours()
+    return json.loads(str(data["extra"]))
