@@ -220,7 +220,7 @@ def bodies_from_config(cfg, l0, r_e, first_part):
 
 
 def overlapping(boundary):
-    """(a, b) names of the first two parts whose cells overlap, or None."""
+    """(body, other) names of the first free body and part whose cells overlap, or None."""
     parts = boundary.parts
     nodes = [place(p.mesh.points, p.ref0, p.state) for p in parts]
     segs = [boundary.part_segments(p) for p in parts]
@@ -228,7 +228,7 @@ def overlapping(boundary):
         for b in range(len(parts)):
             if a != b and (parts[a].motion is None or parts[b].motion is None):
                 if inside(nodes[a], segs[b]).any():
-                    return parts[a].name, parts[b].name
+                    return (parts[a].name, parts[b].name) if parts[a].motion is None else (parts[b].name, parts[a].name)
     return None
 
 

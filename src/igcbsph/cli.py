@@ -2,6 +2,7 @@
 
 import argparse
 import os
+import shlex
 import sys
 from importlib import resources
 from pathlib import Path
@@ -10,7 +11,7 @@ from . import __version__
 from .errors import CaseError, RunFailure
 
 DEFAULT_CASE = "cylinder_drop.toml"
-RUN_FILES = ("run.json", "particles.pvd")
+RUN_FILES = ("run.json", "particles.pvd", "checkpoint.npz")
 
 
 def packaged_case(name):
@@ -26,11 +27,19 @@ def parser():
     run.add_argument("--out", help="output folder (default: out/CASE_NAME)")
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     run.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+    run.add_argument("--resume", metavar="OUT", help="continue the run in OUT from its last checkpoint")
+    run.add_argument("--max-wall-time", type=float, metavar="SECONDS",
+                     help="checkpoint and stop cleanly after this much wall-clock time")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a case-file key by its dotted path")
     check = sub.add_parser("check", help="validate a case and print a summary")
     check.add_argument("case")
     check.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("defaults", help="print a fully commented case file")
+    plot = sub.add_parser("plot", help="PNG figures of a run's results")
+    plot.add_argument("out", help="output folder of a run")
+    plot.add_argument("--times", type=float, nargs="+", metavar="T", help="snapshot times [s] (default: four, 0.5 s apart)")
+    plot.add_argument("--movie", metavar="FILE", help="also write an animation (.mp4 or .gif)")
+    plot.add_argument("--dest", metavar="DIR", help="folder for the figures (default: OUT/figures)")
     return ap
 
 
@@ -44,6 +53,8 @@ def main(argv=None):
             return 0
         if args.command == "check":
             return cmd_check(args)
+        if args.command == "plot":
+            return cmd_plot(args)
         return cmd_run(args)
     except CaseError as exc:
         print(f"igcbsph: error: {exc}", file=sys.stderr)
@@ -79,6 +90,14 @@ def cmd_check(args):
     return 0
 
 
+def cmd_plot(args):
+    from .plot import make_figures
+
+    for path in make_figures(Path(args.out), times=args.times, movie=args.movie, dest=args.dest and Path(args.dest)):
+        print(path)
+    return 0
+
+
 def prepare_out(out: Path, overwrite: bool):
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -90,23 +109,39 @@ def prepare_out(out: Path, overwrite: bool):
     if held and not overwrite:
         raise CaseError(f"{out}: holds the results of another run ({held[0]}); use --overwrite or another --out")
     if overwrite:
-        for f in [*out.glob("particles*"), *out.glob("walls*"), *out.glob("bodies*")]:
-            f.unlink()
+        for pattern in ("particles*", "walls*", "bodies*", "probes.csv", "checkpoint.npz*", "log.txt", "run.json"):
+            for f in out.glob(pattern):
+                f.unlink()
 
 
 def cmd_run(args):
     from .simulation import Simulation
 
     cfg = load_case(args)
-    out = Path(args.out) if args.out else Path("out") / cfg.case.name
-    prepare_out(out, args.overwrite)
-    sim = Simulation(cfg, out, quiet=args.quiet)
+    if args.max_wall_time is not None and args.max_wall_time <= 0:
+        raise CaseError(f"--max-wall-time {args.max_wall_time:g}: must be > 0 seconds")
+    if args.resume:
+        out = Path(args.resume)
+        if args.out and Path(args.out).resolve() != out.resolve():
+            raise CaseError(f"--out {args.out} and --resume {args.resume} name different folders")
+        if not out.is_dir():
+            raise CaseError(f"{out}: no such output folder to resume")
+    else:
+        out = Path(args.out) if args.out else Path("out") / cfg.case.name
+        prepare_out(out, args.overwrite)
+    sim = Simulation(cfg, out, quiet=args.quiet, resume=bool(args.resume), max_wall_time=args.max_wall_time)
     if not args.quiet:
-        print(f"igcbsph {__version__}: {cfg.case.name}, {sim.model.particles.n} particles -> {out}")
+        where = f"from step {sim.model.step} " if args.resume else ""
+        print(f"igcbsph {__version__}: {cfg.case.name}, {sim.model.particles.n} particles {where}-> {out}")
     stats = sim.run()
-    if not args.quiet:
-        print(f"done: {stats.steps} steps in {stats.wall_time:.1f} s; results in {out}")
-    return 0
+    if stats.status == "completed":
+        if not args.quiet:
+            print(f"done: {stats.steps} steps in {stats.wall_time:.1f} s; results in {out}")
+        return 0
+    how = "at the wall-clock limit" if stats.status == "stopped" else "on request"
+    again = ["igcbsph", "run", *([args.case] if args.case else []), "--resume", str(out), *(f"--set={x}" for x in args.set)]
+    print(f"igcbsph: stopped {how} after step {stats.steps}; continue with: {shlex.join(again)}", file=sys.stderr)
+    return 0 if stats.status == "stopped" else 128 + int(sim.stop_signal)
 
 
 if __name__ == "__main__":

@@ -123,7 +123,15 @@ class Shifting:
 class Time:
     dt: float = key(doc="time step [s]", check=positive)
     end: float = key(doc="end time [s]", check=positive)
-    velocity_scale: float = key(0.0, "velocity for the CFL check [m/s]; 0: from the initial field and gravity", check=non_negative)
+    velocity_scale: float = key(
+        0.0, "velocity for the CFL check [m/s]; 0: the largest initial speed or sqrt(g H) over the fluid's height H",
+        check=non_negative,
+    )
+    limits: str = key(
+        "error",
+        "a dt beyond the CFL (0.25 h / U) or viscous (0.125 h^2 / nu) limit: 'error' stops at set-up, 'warn' proceeds",
+        choices=("error", "warn"),
+    )
 
     def validate(self):
         return None if self.dt <= self.end else "dt must not exceed end"
@@ -132,6 +140,31 @@ class Time:
 @dataclass(frozen=True)
 class Output:
     every: float = key(doc="simulated time between snapshots [s]", check=positive)
+    checkpoint: int = key(1000, "steps between checkpoints (OUT/checkpoint.npz; one is also written at the end)", check=positive)
+
+
+@dataclass(frozen=True)
+class Guard:
+    max_speed: float = key(
+        0.0, "a particle faster than this stops the run [m/s]; 0: 10 x the velocity scale of the dt check", check=non_negative
+    )
+
+
+@dataclass(frozen=True)
+class Probe:
+    name: str = key(doc="name of the probe, used in probes.csv")
+    type: str = key(
+        "point",
+        "'point': pressure and velocity at position; 'gauge': the free surface on the line start-end "
+        "(where the kernel sum of particle volumes falls to 0.5), and p, u there",
+        choices=("point", "gauge"),
+    )
+    position: Vec2 = key((0.0, 0.0), "point: where to sample [m]")
+    start: Vec2 = key((0.0, 0.0), "gauge: the end of the line inside the fluid [m]")
+    end: Vec2 = key((0.0, 1.0), "gauge: the end of the line above the fluid [m]")
+
+    def validate(self):
+        return "a gauge needs start and end apart" if self.type == "gauge" and self.start == self.end else None
 
 
 @dataclass(frozen=True)
@@ -249,8 +282,10 @@ class Config:
     shifting: Shifting
     igcb: IGCB
     coupling: Coupling
+    guard: Guard
     wall: tuple[Wall, ...] = key((), "a wall: a mesh of cells, fixed or moving")
     body: tuple[Body, ...] = key((), "a rigid body: a mesh of cells with a density, moved by the fluid")
+    probe: tuple[Probe, ...] = key((), "a probe sampled every step into probes.csv: a point or a free-surface gauge")
 
 
 def parse_value(text: str):

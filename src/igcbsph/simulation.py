@@ -2,6 +2,7 @@
 
 import copy
 import math
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -10,17 +11,24 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from . import checkpoint
 from .boundary import assemble, bodies_from_config, covered, walls_from_config
 from .errors import CaseError, RunFailure
 from .model import Model, constants_from
 from .output import CsvLog, SnapshotSeries, particle_cells, write_json
 from .particles import from_regions
+from .probes import Probes
+from .progress import Progress, RunLog
 from .relax import free_surface_of_lattice, relax
 from .schema import to_dict
 
 
-def build_model(cfg) -> Model:
-    """Particles on their lattice, walls and bodies as integration points, and the model."""
+def build_model(cfg, relaxation=True) -> Model:
+    """Particles on their lattice, walls and bodies as integration points, and the model.
+
+    relaxation=False skips the set-up relaxation (a resumed run replaces the particles anyway).
+    """
+    check_regions_in_tanks(cfg)
     c = constants_from(cfg)
     particles = from_regions(cfg.fluid.region, cfg.fluid.spacing, cfg.fluid.density)
     check_inside_domain(particles.x, cfg, "at set-up")
@@ -43,7 +51,7 @@ def build_model(cfg) -> Model:
         if pair:
             raise CaseError(f"body '{pair[0]}' overlaps '{pair[1]}' at the start")
     model = Model(particles, c, cfg.poisson, boundary, cfg.igcb, bodies, cfg.coupling)
-    if boundary is not None and cfg.fluid.relaxation_steps > 0 and removed > 0:
+    if relaxation and boundary is not None and cfg.fluid.relaxation_steps > 0 and removed > 0:
         frozen = free_surface_of_lattice(lattice_x, lattice_m, boundary, c)[~hit]
         relax(model, frozen, cfg.fluid.relaxation_steps)
     model.removed_at_setup = removed
@@ -64,16 +72,55 @@ def check_inside_domain(x, cfg, when):
 
 
 def time_step_limits(cfg, model) -> dict:
-    """CFL and viscous limits of dt (Cummins & Rudman 1999; Morris et al. 1997)."""
+    """CFL and viscous limits of dt (Cummins & Rudman 1999; Morris et al. 1997).
+
+    The velocity scale U is time.velocity_scale, or else the larger of the fastest initial
+    particle and the long-wave speed sqrt(g H) over the fluid's height H.
+    """
     c = model.c
     u = cfg.time.velocity_scale
     if u == 0.0:
         x = model.particles.x
-        depth = float(x[:, 1].max() - x[:, 1].min()) if len(x) else 0.0
-        u = max(float(np.abs(model.particles.u).max(initial=0.0)) * math.sqrt(2), math.sqrt(2 * np.linalg.norm(c.g) * depth))
+        depth = float(x[:, 1].max() - x[:, 1].min()) + c.l0 if len(x) else 0.0
+        u = max(float(np.linalg.norm(model.particles.u, axis=1).max(initial=0.0)), math.sqrt(np.linalg.norm(c.g) * depth))
     cfl = 0.25 * c.h / u if u > 0 else math.inf
     visc = 0.125 * c.h**2 / c.nu if c.nu > 0 else math.inf
     return {"velocity_scale": u, "cfl": cfl, "viscous": visc}
+
+
+def check_time_step(cfg, limits, log):
+    """time.dt against the limits: an error, or with time.limits = 'warn' a warning."""
+    for name, what in (("cfl", "CFL limit 0.25 h / U"), ("viscous", "viscous limit 0.125 h^2 / nu")):
+        if cfg.time.dt > limits[name]:
+            msg = (f"time.dt = {cfg.time.dt:g} s exceeds the {what} = {limits[name]:.3g} s"
+                   + (f" (U = {limits['velocity_scale']:.3g} m/s)" if name == "cfl" else ""))
+            if cfg.time.limits == "error":
+                raise CaseError(f"{msg}; lower dt, or set time.limits = 'warn' to proceed")
+            log.warning(msg)
+
+
+def check_regions_in_tanks(cfg):
+    """Every fluid region lies inside every tank wall (its inside, up to its top if open)."""
+    for w in cfg.wall:
+        if w.mesh.type != "tank":
+            continue
+        lo = np.array(w.mesh.lower)
+        hi = lo + np.array(w.mesh.size)
+        if not w.mesh.closed_top:
+            hi[1] = math.inf
+        for k, r in enumerate(cfg.fluid.region):
+            if r.shape == "rectangle":
+                a, b = np.array(r.lower), np.array(r.lower) + np.array(r.size)
+            else:
+                a, b = np.array(r.center) - r.radius, np.array(r.center) + r.radius
+            tol = 1e-9 * max(1.0, float(np.abs(hi[np.isfinite(hi)]).max()))
+            if np.any(a < lo - tol) or np.any(b > hi + tol):
+                raise CaseError(
+                    f"fluid.region[{k}]: ({a[0]:g}, {a[1]:g})-({b[0]:g}, {b[1]:g}) reaches outside the tank "
+                    f"'{w.name}' (inside ({lo[0]:g}, {lo[1]:g})-({hi[0]:g}, {hi[1]:g}))"
+                )
+
+
 
 
 @dataclass
@@ -82,28 +129,48 @@ class RunStats:
     wall_time: float = 0.0
     phases: dict = field(default_factory=dict)
     poisson_iterations: list = field(default_factory=list)
+    status: str = "running"
 
 
 class Writers:
-    """Everything a run leaves in OUT: snapshots (.pvd/.vtu) and per-step tables (.csv)."""
+    """Everything a run leaves in OUT: snapshots (.pvd/.vtu) and per-step tables (.csv).
 
-    def __init__(self, out: Path, model: Model):
+    resume=(step, time) continues the files of a run from its checkpoint at that step.
+    """
+
+    def __init__(self, out: Path, model: Model, probes: Probes | None, resume=None):
         self.out = out
-        self.particles = SnapshotSeries(out, "particles")
+        upto = resume[0] if resume else None
         B = model.boundary
-        self.wall_parts = [k for k, p in enumerate(B.parts) if k not in {b.part for b in model.all_bodies}] if B else []
+        body_parts = {b.part for b in model.all_bodies}
+        self.wall_parts = [k for k in range(len(B.parts)) if k not in body_parts] if B else []
         self.body_list = model.all_bodies
+        self.particles = SnapshotSeries(out, "particles")
         self.walls = SnapshotSeries(out, "walls") if self.wall_parts else None
         self.bodies = SnapshotSeries(out, "bodies") if self.body_list else None
-        self.walls_csv = CsvLog(out / "walls.csv", ["step", "time", "wall", "fx", "fy", "torque"]) if self.wall_parts else None
-        self.bodies_csv = (
-            CsvLog(out / "bodies.csv", ["step", "time", "body", "x", "y", "theta", "vx", "vy", "omega", "fx", "fy", "torque"])
-            if self.body_list
-            else None
+        if resume:
+            for series in (self.particles, self.walls, self.bodies):
+                if series:
+                    series.resume(resume[1])
+
+        def table(name, columns, wanted):
+            return CsvLog(out / name, columns, upto) if wanted else None
+
+        self.walls_csv = table("walls.csv", ["step", "time", "wall", "fx", "fy", "torque"], self.wall_parts)
+        self.bodies_csv = table(
+            "bodies.csv", ["step", "time", "body", "x", "y", "theta", "vx", "vy", "omega", "fx", "fy", "torque"], self.body_list
         )
+        self.probes = probes
+        self.probes_csv = table("probes.csv", ["step", "time", "probe", "x", "y", "p", "ux", "uy"], probes)
 
     def snapshot(self, model, particles, t):
-        P = particles
+        self.particles_only(particles, t)
+        if self.walls:
+            self._meshes(self.walls, model, self.wall_parts, t)
+        if self.bodies:
+            self._meshes(self.bodies, model, [b.part for b in self.body_list], t)
+
+    def particles_only(self, P, t):
         self.particles.write(
             t, P.x, particle_cells(P.n),
             point_data={
@@ -114,10 +181,6 @@ class Writers:
                 "free_surface": P.surface.astype(np.float64),
             },
         )
-        if self.walls:
-            self._meshes(self.walls, model, self.wall_parts, t)
-        if self.bodies:
-            self._meshes(self.bodies, model, [b.part for b in self.body_list], t)
 
     def _meshes(self, series, model, part_ids, t):
         """The cells of the given parts where they are now, with the integration-point pressure."""
@@ -140,7 +203,7 @@ class Writers:
         series.write(t, np.concatenate(pts), cells, cell_data={"pressure": pressure})
 
     def rows(self, model):
-        """One row per wall and per body for the step just taken."""
+        """One row per wall, per body and per probe for the step just taken."""
         k, t = model.step, model.time
         for w in self.wall_parts:
             fx, fy, tq = model.forces[w]
@@ -150,78 +213,167 @@ class Writers:
             s = model.boundary.parts[b.part].state
             x = b.props.centroid + s.c
             self.bodies_csv.row([k, t, b.name, x[0], x[1], s.theta, s.v[0], s.v[1], s.omega, fx, fy, tq])
+        self.probe_rows(model)
 
-    def flush(self):
-        for log in (self.walls_csv, self.bodies_csv):
+    def probe_rows(self, model):
+        if self.probes:
+            for row in self.probes.sample(model):
+                self.probes_csv.row([model.step, model.time, *row])
+
+    def flush(self, sync=False):
+        for log in (self.walls_csv, self.bodies_csv, self.probes_csv):
             if log:
-                log.flush()
+                log.flush(sync)
+
+
+class StopRequests:
+    """SIGINT and SIGTERM during a run ask it to stop after the step (a second one stops now)."""
+
+    def __init__(self):
+        self.signal = None
+        self.saved = {}
+
+    def __enter__(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self.saved[sig] = signal.signal(sig, self._handler)
+            except ValueError:  # not the main thread: leave the handlers alone
+                pass
+        return self
+
+    def _handler(self, sig, frame):
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = sig
+
+    def __exit__(self, *exc):
+        for sig, old in self.saved.items():
+            signal.signal(sig, old)
 
 
 class Simulation:
-    """Runs a model to cfg.time.end, writing a snapshot every cfg.output.every seconds."""
+    """Runs a model to cfg.time.end, writing a snapshot every cfg.output.every seconds and a
+    checkpoint every cfg.output.checkpoint steps; resume=True continues from OUT's checkpoint."""
 
-    def __init__(self, cfg, out: Path, quiet=False, stream=sys.stdout):
+    def __init__(self, cfg, out: Path, quiet=False, stream=sys.stdout, resume=False, max_wall_time=None):
         self.cfg = cfg
         self.out = Path(out)
         self.quiet = quiet
         self.stream = stream
-        self.model = build_model(cfg)
+        self.resumed = resume
+        self.max_wall_time = max_wall_time
+        self.log = RunLog(self.out / "log.txt", append=resume, stream=sys.stderr)
+        self.log.header(__version__, cfg, resumed=resume)
+        try:
+            self._set_up(resume)
+        except CaseError as exc:
+            self.log.error(str(exc))
+            raise
+        self.max_speed = cfg.guard.max_speed or 10.0 * self.limits["velocity_scale"]
+        self.probes = Probes(cfg.probe, cfg.fluid.spacing) if cfg.probe else None
+        self.cfl_warned = False
+
+    def _set_up(self, resume):
+        """The model, and either the checkpoint's state or the checks of a fresh start."""
+        cfg = self.cfg
+        self.model = build_model(cfg, relaxation=not resume)
         self.stats = RunStats()
+        if resume:
+            path = self.out / checkpoint.NAME
+            data = checkpoint.read(path)
+            checkpoint.check_case(data, to_dict(cfg), path)
+            extra = checkpoint.restore(self.model, data)
+            self.limits = extra["dt_limits"]
+            self.stats = RunStats(extra["steps"], extra["wall_time"], extra["phases"], extra["poisson_iterations"])
+            self.log.info(f"resumed from {path.name} at step {self.model.step} (t = {self.model.time:.6g} s)")
+        else:
+            self.limits = time_step_limits(cfg, self.model)
+            check_time_step(cfg, self.limits, self.log)
+            if self.model.removed_at_setup:
+                self.log.info(f"{self.model.removed_at_setup} particles inside or within l0/2 of a wall or body removed at set-up")
 
     def run(self):
         cfg, model = self.cfg, self.model
         dt = cfg.time.dt
         n_steps = int(round(cfg.time.end / dt))
         every = max(int(round(cfg.output.every / dt)), 1)
-        writers = Writers(self.out, model)
-        writers.snapshot(model, model.particles, 0.0)
+        writers = Writers(self.out, model, self.probes, resume=(model.step, model.time) if self.resumed else None)
+        if not self.resumed:
+            writers.snapshot(model, model.particles, 0.0)
+            writers.probe_rows(model)
+            self._checkpoint(writers)
         last_good, last_good_t = copy.deepcopy(model.particles), model.time
-        status, failure = "completed", None
-        t_start = t_print = time.perf_counter()
-        k = 0
-        try:
-            while model.step < n_steps:
-                k = model.step + 1
-                report = model.advance(dt)
-                self._record(report)
-                self._guard(model)
-                writers.rows(model)
-                last_good, last_good_t = copy.deepcopy(model.particles), model.time
-                if k % every == 0 or k == n_steps:
-                    writers.snapshot(model, model.particles, model.time)
-                    writers.flush()
-                now = time.perf_counter()
-                if not self.quiet and (now - t_print > 2.0 or k == n_steps):
-                    t_print = now
-                    rate = k / (now - t_start)
-                    self.stream.write(
-                        f"step {k}/{n_steps}  t = {model.time:.4g} s  {rate:.1f} steps/s  "
-                        f"left {(n_steps - k) / rate:.0f} s  poisson {report.poisson.iterations} it\n"
-                    )
-                    self.stream.flush()
-        except RunFailure as exc:
-            status = "failed"
-            failure = f"step {k} (t = {k * dt:.6g} s): {exc}"
-            if writers.particles.entries[-1][0] != last_good_t:
-                writers.particles.write(last_good_t, last_good.x, particle_cells(last_good.n),
-                                        point_data={"pressure": last_good.p, "velocity": last_good.u,
-                                                    "density": last_good.rho, "mass": last_good.m,
-                                                    "free_surface": last_good.surface.astype(np.float64)})
-        finally:
-            writers.flush()
-            self.stats.wall_time = time.perf_counter() - t_start
-            self.stats.steps = model.step
-            self.write_run_json(status, failure)
+        failure = None
+        progress = Progress(self.stream, n_steps, model.step, quiet=self.quiet, log=self.log)
+        t_start = time.perf_counter()
+        wall_before = self.stats.wall_time
+        k = model.step
+        with StopRequests() as stop:
+            try:
+                while model.step < n_steps:
+                    k = model.step + 1
+                    report = model.advance(dt)
+                    self._record(report)
+                    self._guard(model, k)
+                    writers.rows(model)
+                    last_good, last_good_t = copy.deepcopy(model.particles), model.time
+                    if k % every == 0 or k == n_steps:
+                        writers.snapshot(model, model.particles, model.time)
+                        writers.flush()
+                    checkpointed = k % cfg.output.checkpoint == 0 or k == n_steps
+                    if checkpointed:
+                        self.stats.wall_time = wall_before + time.perf_counter() - t_start
+                        self._checkpoint(writers)
+                    progress.update(k, model.time, report.poisson.iterations)
+                    over_time = self.max_wall_time is not None and time.perf_counter() - t_start >= self.max_wall_time
+                    if (stop.signal is not None or over_time) and k < n_steps:
+                        if not checkpointed:
+                            self._checkpoint(writers)
+                        self.stats.status = "stopped" if over_time else "interrupted"
+                        why = "the wall-clock limit" if over_time else signal.Signals(stop.signal).name
+                        self.log.info(f"stopped by {why} after step {k} (t = {model.time:.6g} s); checkpoint written")
+                        break
+                else:
+                    self.stats.status = "completed"
+            except RunFailure as exc:
+                self.stats.status = "failed"
+                failure = f"step {k} (t = {k * dt:.6g} s): {exc}"
+                self.log.error(f"run failed at {failure}")
+                if writers.particles.entries[-1][0] != last_good_t:
+                    writers.particles_only(last_good, last_good_t)
+            finally:
+                progress.close()
+                writers.flush()
+                self.stats.wall_time = wall_before + time.perf_counter() - t_start
+                self.stats.steps = min(model.step, k) if failure is None else k - 1
+                self.write_run_json(failure)
+                self.log.info(f"{self.stats.status}: {self.stats.steps} steps, {self.stats.wall_time:.1f} s of wall time")
+                self.log.close()
         if failure:
             raise RunFailure(failure)
+        self.stop_signal = stop.signal
         return self.stats
+
+    def _checkpoint(self, writers):
+        """The tables synced to disk first, then the state: rows never lag their checkpoint."""
+        writers.flush(sync=True)
+        extra = {
+            "steps": self.model.step,
+            "wall_time": self.stats.wall_time,
+            "phases": self.stats.phases,
+            "poisson_iterations": [int(i) for i in self.stats.poisson_iterations],
+            "dt_limits": self.limits,
+        }
+        checkpoint.save(self.out / checkpoint.NAME, self.model, to_dict(self.cfg), extra)
 
     def _record(self, report):
         for name, v in report.phases.items():
             self.stats.phases[name] = self.stats.phases.get(name, 0.0) + v
         self.stats.poisson_iterations.append(report.poisson.iterations)
 
-    def _guard(self, model):
+    def _guard(self, model, k):
+        """Non-finite values, particles out of the domain or too fast stop the run; a CFL number
+        above 0.25 is worth one warning."""
         P = model.particles
         for name in ("x", "u", "p"):
             a = getattr(P, name)
@@ -229,15 +381,26 @@ class Simulation:
                 bad = int(np.argmax(~np.isfinite(a).reshape(len(a), -1).all(axis=1)))
                 raise RunFailure(f"non-finite {name} at particle {bad}")
         check_inside_domain(P.x, self.cfg, "")
+        speed = np.linalg.norm(P.u, axis=1)
+        i = int(np.argmax(speed)) if len(speed) else 0
+        if len(speed) and speed[i] > self.max_speed:
+            raise RunFailure(
+                f"particle {i} at ({P.x[i, 0]:.4g}, {P.x[i, 1]:.4g}) moves at {speed[i]:.3g} m/s, faster than "
+                f"guard.max_speed = {self.max_speed:.3g} m/s"
+            )
+        cfl = speed[i] * self.cfg.time.dt / model.c.h if len(speed) else 0.0
+        if cfl > 0.25 and not self.cfl_warned:
+            self.cfl_warned = True
+            self.log.warning(f"step {k}: CFL number max|u| dt / h = {cfl:.3g} > 0.25 (|u| = {speed[i]:.3g} m/s)")
 
-    def write_run_json(self, status, failure):
+    def write_run_json(self, failure):
         it = np.array(self.stats.poisson_iterations, dtype=np.int64)
         model = self.model
         write_json(
             self.out / "run.json",
             {
                 "igcbsph": __version__,
-                "status": status,
+                "status": self.stats.status,
                 "failure": failure,
                 "case": to_dict(self.cfg),
                 "particles": int(model.particles.n),
@@ -249,7 +412,7 @@ class Simulation:
                     for b in model.all_bodies
                 ],
                 "steps": int(self.stats.steps),
-                "time": float(model.time),
+                "time": float(self.stats.steps * self.cfg.time.dt),
                 "wall_time": float(self.stats.wall_time),
                 "phases": {name: float(v) for name, v in self.stats.phases.items()},
                 "poisson_iterations": {
@@ -258,6 +421,6 @@ class Simulation:
                     "max": int(it.max()) if len(it) else 0,
                     "last": int(it[-1]) if len(it) else 0,
                 },
-                "dt_limits": time_step_limits(self.cfg, model),
+                "dt_limits": self.limits,
             },
         )
