@@ -4,7 +4,7 @@ import ast
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "igcbsph"
-TOP = {"cli", "simulation", "output"}  # the driver, the writers, the command line
+TOP = {"cli", "simulation", "output", "plot"}  # the driver, the writers, the command line
 
 
 def imports_of(path):
