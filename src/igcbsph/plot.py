@@ -233,6 +233,7 @@ def history_figure(table: dict[str, dict[str, np.ndarray]], columns: list[tuple[
         for name, rows in table.items():
             ax.plot(rows["time"], rows[col], lw=1.0, label=name)
         ax.set_ylabel(label)
+        ax.ticklabel_format(axis="y", useOffset=False)  # positions read as they are, not as offsets
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize="small")
     axes[-1].set_xlabel("t [s]")
