@@ -41,10 +41,16 @@ class Body:
     a: np.ndarray = None
     alpha: float = 0.0
     prescribed: bool = False  # moved by its [body.motion], not by the fluid
+    release: float = 0.0  # held fixed before this time while the fluid settles around it [s]
 
     def __post_init__(self):
         self.v = np.zeros(2) if self.v is None else np.asarray(self.v, dtype=np.float64)
         self.a = np.zeros(2) if self.a is None else self.a
+        self.dofs = self.free.copy()  # the degrees of freedom the case leaves free
+
+    def hold(self, t):
+        """Free the case's degrees of freedom from the release time on; before it none."""
+        self.free = self.dofs & (t >= self.release * (1 - 1e-12))
 
     @property
     def mass(self):

@@ -214,7 +214,8 @@ def bodies_from_config(cfg, l0, r_e, first_part):
         free = np.array([d not in spec.fixed for d in ("x", "y", "theta")])
         body = Body(spec.name, first_part + k, spec.density, props, free,
                     cfg.coupling.integrator == "symplectic", props.centroid.copy(),
-                    v=np.array(spec.velocity) * free[:2], omega=spec.omega * free[2], prescribed=spec.prescribed)
+                    v=np.array(spec.velocity) * free[:2], omega=spec.omega * free[2], prescribed=spec.prescribed,
+                    release=spec.release)
         bodies.append(body)
     return parts, bodies
 

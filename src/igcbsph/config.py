@@ -220,7 +220,16 @@ class Body:
     velocity: Vec2 = key((0.0, 0.0), "initial velocity of the centroid [m/s]")
     omega: float = key(0.0, "initial angular velocity [rad/s]")
     prescribed: bool = key(False, "move by [body.motion] instead of by the fluid")
+    release: float = key(
+        0.0, "time the body is let go [s]: held fixed before it while the fluid settles around it (0: free from the start)",
+        check=non_negative,
+    )
     motion: Motion = key(default_factory=Motion, doc="prescribed motion (with prescribed = true)")
+
+    def validate(self):
+        if self.release > 0 and (any(self.velocity) or self.omega):
+            return "a body held until its release starts at rest: velocity and omega must be 0 with release > 0"
+        return None
 
 
 @dataclass(frozen=True)

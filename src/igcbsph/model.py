@@ -409,6 +409,8 @@ class Model:
         """One step n -> n+1 of the fractional step method."""
         self._timer = {}
         self.reaction[:] = 0.0
+        for body in self.bodies:
+            body.hold(self.time)
         with self._phase("operators"):
             u_star = self.predictor(dt)  # (3)
             rhs = self.poisson_rhs(u_star, dt)  # (4) right-hand side
