@@ -76,7 +76,10 @@ class Boundary:
             s[k] = place(self.S0[k], p.ref0, p.state)
             n[k] = self.N0[k] @ rotation(p.state.theta).T
             v[k], a[k] = point_kinematics(s[k], p.ref0, p.state)
-            v[k] += p.surface_velocity
+            # a surface velocity slides the material along the surface: a wall that stays in
+            # place has no normal velocity, so only its tangential part enters (26)-(30)
+            vs = p.surface_velocity
+            v[k] += vs - (n[k] @ vs)[:, None] * n[k]
         self.x, self.s, self.n, self.v, self.a = x, s, n, v, a
         self.xg = 2.0 * s - x
 

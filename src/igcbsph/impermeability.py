@@ -33,7 +33,8 @@ def keep_out(model, x_old, dt, gap):
         # outward normal, from the surface into the fluid: x - s points inward for points inside
         n_out = np.where(into[bad, None], -n[bad], n[bad])
         v_wall, _ = point_kinematics(s[bad], part.ref0, part.state)
-        v_wall = v_wall + part.surface_velocity
+        vs = part.surface_velocity  # tangential only, as in Boundary.place
+        v_wall = v_wall + vs - (n_out @ vs)[:, None] * n_out
         rel = P.u[idx] - v_wall
         un = np.sum(rel * n_out, axis=1)
         du = -np.minimum(un, 0.0)[:, None] * n_out  # remove the approach, keep the rest

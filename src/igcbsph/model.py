@@ -100,6 +100,7 @@ class Model:
         self.copy_divergence = igcb is None or igcb.divergence_velocity == "copy"
         self.projection_neumann = igcb is not None and igcb.neumann == "projection"
         self._u_star_g, self._dt = None, None
+        self._closure = None  # closed fluid: (row of the pinned particle, response to a unit source)
         self.wall_gap = igcb.keep_out * c.l0 if igcb is not None else 0.0
         self.kept_out = 0
         self.time = 0.0
@@ -209,8 +210,7 @@ class Model:
         pinned = not P.surface.any()
         coupled = self.implicit_bodies and self.bodies
         with self._phase("poisson_assembly"):
-            if pinned:
-                unknown[0] = False
+            # closed fluid: all rows are assembled, the pinned particle's row closes the level below
             A, local = pressure.fluid_matrix(q, P.m, unknown)
             b = -(P.rho * rhs)
             weight = op.coefficient_sum(q.start, q.j, q.f, P.m)
@@ -219,7 +219,7 @@ class Model:
                 rho_i = P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))]
                 B = sp.csr_matrix((-2.0 * rho_i * Bd.w[wq.j] * wq.f, wq.j, wq.start), shape=(P.n, Bd.size))
                 W = sp.diags(np.asarray(B.sum(axis=1)).ravel()) - B @ self.G
-                A = A + W.tocsr()[unknown][:, unknown]
+                A = A + W.tocsr()[unknown][:, unknown] if not pinned else A + W
                 if coupled:
                     self.free_body_acceleration(zero=True)  # unknowns now: solved with p below
                 b += B @ self.neumann_offset()
@@ -228,29 +228,52 @@ class Model:
                 near = op.any_neighbour(q.start, q.j, P.surface)
                 missing = np.maximum(c.lattice_f_sum - weight, 0.0)
                 A = A + sp.diags(np.where(near, 4.0 * missing, 0.0)[unknown])
-            if pinned:
-                # closed or periodic fluid: make the system consistent (for the fluid part the
-                # null space is the constants and the rows are symmetric) before pinning particle 0
-                b -= b.mean()
             A = A.tocsr()
+            self._closure = None
+            if pinned:
+                # closed or periodic fluid: p is fixed up to a constant, so p_0 = 0 takes the place
+                # of particle 0's row; that row is kept to make the system consistent in _solve
+                row = A[0]
+                unknown[0] = False
+                A = A[unknown][:, unknown].tocsr()
         with self._phase("poisson_solve"):
             A = self.preconditioners.solver(A)
-            p, report = self._solve(A, b[unknown], unknown, P.p[unknown])
+            if pinned:
+                one, _ = self._solve(A, np.ones(P.n), unknown, None)
+                self._closure = (row, one)
+            p, report = self._solve(A, b, unknown, P.p[unknown])
             self.preconditioners.report(report.iterations)
             if pinned:
-                p -= p.mean()
+                # the level is free: put it at p >= 0, since negative pressures in the symmetric
+                # gradient (19) attract particles (tensile instability; the cavity's low-pressure
+                # corner clumped and blew up with the mean at 0)
+                p -= p.min()
             if coupled:
-                p = self.solve_body_accelerations(A, B, unknown, p, b[unknown])
+                p = self.solve_body_accelerations(A, B, unknown, p, b)
         return p, report
 
     def _solve(self, solver, b, unknown, x0):
-        p_new, report = solver.solve(b, x0)
+        """p on the unknown particles from the full right-hand side b (known pressures 0).
+
+        In a closed fluid the Neumann problem (4), (26) is solvable only if the sources balance
+        the wall fluxes, which the discrete b does not do exactly. Pinning p_0 = 0 alone would
+        dump the imbalance on particle 0 as a point source (it fills or drains that particle
+        every step); instead a uniform source lambda is taken out of every row, with lambda
+        chosen so that particle 0's row holds too: A (p - lambda p_1) = b - lambda 1, where p_1
+        is the response to a unit source on every row.
+        """
+        p_new, report = solver.solve(b[unknown], x0)
         if not report.converged:
             raise RunFailure(
                 f"pressure Poisson solve did not converge (residual {report.residual:.2e} after {report.iterations} iterations)"
             )
         p = np.zeros(len(unknown))
         p[unknown] = p_new
+        if self._closure is not None:
+            row, one = self._closure
+            pin = np.flatnonzero(~unknown)[0]
+            lam = ((row @ p)[0] - b[pin]) / ((row @ one)[0] - 1.0)
+            p -= lam * one
         return p, report
 
     def free_body_acceleration(self, zero=False, z=None):
@@ -299,7 +322,7 @@ class Model:
                 q[k] = -Bd.d[k] * c.rho0 * np.sum(shapes[dof] * Bd.n[k], axis=1)
                 offsets.append(q)
                 if self.response[col] is None:
-                    self.response[col], _ = self._solve(A, (B @ q)[unknown], unknown, None)
+                    self.response[col], _ = self._solve(A, B @ q, unknown, None)
                 M[:, col] = -self.pressure_reactions(self.response[col], q)
         visc = self.part_forces_from(self.reaction)
         for n, body in enumerate(self.bodies):
@@ -322,7 +345,7 @@ class Model:
             b = b0.copy()
             for col, q in enumerate(offsets):
                 if q is not None:
-                    b += z[col] * (B @ q)[unknown]
+                    b += z[col] * (B @ q)
             p, _ = self._solve(A, b, unknown, p[unknown])
         self.free_body_acceleration(z=z)
         return p

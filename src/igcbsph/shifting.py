@@ -32,7 +32,13 @@ def concentration_gradient(start, j, x_ij, w_ij, f, m, rho, w_l0):
 def shift(model, dt):
     """Move the particles by Lind's shifting distance and Taylor-correct u and p."""
     P, q, c = model.particles, model.pairs, model.c
-    grad_c = concentration_gradient(q.start, q.j, q.x_ij, q.w, q.f, P.m, P.rho, w(c.l0, c.h, c.kernel))
+    w_l0 = w(c.l0, c.h, c.kernel)
+    grad_c = concentration_gradient(q.start, q.j, q.x_ij, q.w, q.f, P.m, P.rho, w_l0)
+    if model.boundary:
+        # the wall completes the kernel as in (18) (m_j/rho_j -> w_k): without it the truncated
+        # support next to a wall reads as a free surface and shifting pushes the particles into it
+        B, wq = model.boundary, model.wpairs
+        grad_c += concentration_gradient(wq.start, wq.j, wq.x_ij, wq.w, wq.f, B.w, np.ones(B.size), w_l0)
     speed = np.linalg.norm(P.u, axis=1)
     dr = -(c.shifting * c.h * dt) * speed[:, None] * grad_c
     if P.surface.any():
