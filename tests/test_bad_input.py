@@ -108,6 +108,8 @@ BAD = {  # name: (case text, words the message holds)
     "body overlapping a wall": (TANK.replace("center = [0.5, 0.75]", "center = [0.05, 0.75]"), ["body 'log' overlaps 'tank' at the start"]),
     "degenerate gauge": (TANK + "\n[[probe]]\nname = 'g'\ntype = 'gauge'\nstart = [0.5, 0.1]\nend = [0.5, 0.1]\n",
                          ["probe[0]", "a gauge needs start and end apart"]),
+    "held body with a velocity": (TANK.replace("density = 500.0", "density = 500.0\nrelease = 0.5\nvelocity = [0.0, -1.0]"),
+                                  ["body[0]", "starts at rest"]),
     "malformed TOML": (TANK.replace("[case]", "[case"), ["malformed TOML"]),
 }
 

@@ -76,16 +76,20 @@ def test_reactions_balance_the_wall_forces_on_the_fluid():
     assert np.abs(on_fluid + reactions).max() <= 1e-10 * scale
 
 
-def released(density, end):
-    """The submerged cylinder example at l0 = 0.01 m, run to `end`; (model, max particles inside)."""
+def released(density, end, *sets):
+    """The submerged cylinder example at l0 = 0.01 m, run to `end`; (model, max particles inside,
+    largest displacement and rotation of the body from its start)."""
     cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.01", "time.dt=0.001",
-                               f"body.0.density={density}")
-    inside = 0
+                               f"body.0.density={density}", *sets)
+    inside, moved, turned = 0, 0.0, 0.0
+    body = model.bodies[0]
     while model.time < end - 1e-9:
         model.advance(cfg.time.dt)
+        moved = max(moved, float(np.linalg.norm(body.x - body.props.centroid)))
+        turned = max(turned, abs(body.theta))
         if model.step % 10 == 0:
             inside = max(inside, particles_inside_parts(model))
-    return model, inside
+    return model, inside, moved, turned
 
 
 @pytest.mark.parametrize("density, direction", [(1200.0, -1.0), (500.0, 1.0)])
@@ -94,7 +98,7 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
     (rho_f - rho_r) g / (rho_r + rho_f) (its added mass is rho_f pi R^2); with drag it covers
     more than half that distance, straight up or down, with no fluid particle entering it."""
     end = 0.25
-    model, inside = released(density, end)
+    model, inside, _, _ = released(density, end, "body.0.release=0")
     body = model.bodies[0]
     dy = body.x[1] - body.props.centroid[1]
     accel = abs(1000.0 - density) * 9.8 / (density + 1000.0)
@@ -103,13 +107,13 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
     assert inside == 0
 
 
-@pytest.mark.xfail(strict=True, reason="the neutral cylinder sinks 0.66 l0 and turns 0.16 deg in 2 s at l0 = 0.01 m (0.1 l0, 0.1 deg allowed): "
-                   "its buoyancy falls ~0.3 % short of its quadrature weight; see the bodies issue notes")
 def test_neutrally_buoyant_cylinder_stays():
-    model, inside = released(1000.0, end=2.0)
-    body = model.bodies[0]
-    assert np.linalg.norm(body.x - body.props.centroid) < 0.1 * 0.01
-    assert abs(np.degrees(body.theta)) < 0.1
+    """Released at rest after the example's 0.5 s of settling (body.release), the neutral
+    cylinder moves less than 0.1 l0 and turns less than 0.1 degree at any step of the next 2 s."""
+    model, inside, moved, turned = released(1000.0, 2.5)
+    assert model.bodies[0].release == 0.5
+    assert moved < 0.1 * 0.01, f"moved {moved / 0.01:.3f} l0"
+    assert np.degrees(turned) < 0.1, f"turned {np.degrees(turned):.3f} deg"
     assert inside == 0
 
 
