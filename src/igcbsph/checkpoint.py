@@ -47,6 +47,8 @@ def save(path: Path, model, case: dict, extra: dict):
     for name, v in model.preconditioners.state().items():
         data[f"precond_{name}"] = v
     data["response_age"] = np.array(model.response_age)
+    if model.response_surface is not None:
+        data["response_surface"] = model.response_surface
     data["response_saved"] = np.array([r is not None for r in model.response], dtype=np.bool_)
     for k, r in enumerate(model.response):
         if r is not None:
@@ -134,5 +136,6 @@ def restore(model, data: dict):
     model.preconditioners.restore({k[len("precond_"):]: v for k, v in data.items() if k.startswith("precond_")})
     model.response = [np.array(data[f"response{k}"]) if saved else None for k, saved in enumerate(data["response_saved"])]
     model.response_age = int(data["response_age"])
+    model.response_surface = np.array(data["response_surface"]) if "response_surface" in data else None
     model.update_neighbours()
     return json.loads(str(data["extra"]))

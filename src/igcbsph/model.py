@@ -78,6 +78,10 @@ def constants_from(cfg) -> Constants:
     )
 
 
+COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with kept responses
+COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
+
+
 @dataclass
 class StepReport:
     phases: dict = field(default_factory=dict)
@@ -116,6 +120,7 @@ class Model:
         """Forget what is reused across steps: the preconditioner, the bodies' pressure responses."""
         self.preconditioners = pressure.PreconditionerCache(self.poisson_cfg)
         self.response, self.response_age = [], 0  # pressure responses to unit body accelerations
+        self.response_surface = None  # the free-surface particles they were solved with
 
     # -- pieces of the step, each one equation -------------------------------------------
     def update_neighbours(self):
@@ -293,18 +298,27 @@ class Model:
         Equations (31)-(32) with those reactions give a small linear system for z; the fluid
         then sees the acceleration the body gets, which removes the added-mass instability of
         the lagged scheme. The responses P_j change slowly with the geometry: they are solved
-        afresh every poisson.preconditioner_reuse steps, and in between a last solve with the
-        final z restores the Poisson equation to its tolerance.
+        afresh every poisson.preconditioner_reuse steps and whenever the free-surface particles
+        change (a flag flipping next to a body changes its added mass at once). In between, the
+        kept responses are only the Jacobian of a Newton iteration: z is corrected and the
+        pressure solved again until (31)-(32) hold with the reactions of the pressure the
+        fluid actually gets, to COUPLING_TOLERANCE of the largest force.
         """
-        Bd, c = self.boundary, self.c
+        Bd, c, P = self.boundary, self.c, self.particles
         nz = 3 * len(self.bodies)
-        fresh = self.response_age >= self.poisson_cfg.preconditioner_reuse or len(self.response) != nz or any(
-            r is not None and len(r) != len(unknown) for r in self.response
+        fresh = (
+            self.response_age >= self.poisson_cfg.preconditioner_reuse
+            or len(self.response) != nz
+            or any(r is not None and len(r) != len(unknown) for r in self.response)
+            or self.response_surface is None
+            or not np.array_equal(self.response_surface, P.surface)
         )
         if fresh:
             self.response, self.response_age = [None] * nz, 0
+            self.response_surface = P.surface.copy()
         self.response_age += 1
-        base = self.pressure_reactions(p0, self.neumann_offset())
+        offset0 = self.neumann_offset()
+        base = self.pressure_reactions(p0, offset0)
         M = np.zeros((nz, nz))
         rhs = np.zeros(nz)
         offsets = []
@@ -342,11 +356,26 @@ class Model:
             if q is not None:
                 p += z[col] * self.response[col]
         if not fresh:
-            b = b0.copy()
-            for col, q in enumerate(offsets):
-                if q is not None:
-                    b += z[col] * (B @ q)
-            p, _ = self._solve(A, b, unknown, p[unknown])
+            masses = np.concatenate([(b.mass, b.mass, b.props.inertia) for b in self.bodies])
+            free = np.concatenate([b.free for b in self.bodies])
+            scale = max(float(np.abs(rhs).max()), float(np.abs(masses[:2] * np.linalg.norm(c.g)).max()), 1e-300)
+            for _ in range(COUPLING_ITERATIONS):
+                b = b0.copy()
+                offset = offset0.copy()
+                for col, q in enumerate(offsets):
+                    if q is not None:
+                        b += z[col] * (B @ q)
+                        offset += z[col] * q
+                p, _ = self._solve(A, b, unknown, p[unknown])
+                residual = np.where(free, masses * z - (rhs - base + self.pressure_reactions(p, offset)), 0.0)
+                if np.abs(residual).max() <= COUPLING_TOLERANCE * scale:
+                    break
+                z = z - np.linalg.solve(M, residual)
+            else:
+                raise RunFailure(
+                    f"fluid-body coupling did not converge in {COUPLING_ITERATIONS} iterations "
+                    f"(residual {np.abs(residual).max() / scale:.2e} of the largest force)"
+                )
         self.free_body_acceleration(z=z)
         return p
 
