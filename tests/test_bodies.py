@@ -109,7 +109,9 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
 
 def test_neutrally_buoyant_cylinder_stays():
     """Released at rest after the example's 0.5 s of settling (body.release), the neutral
-    cylinder moves less than 0.1 l0 and turns less than 0.1 degree at any step of the next 2 s."""
+    cylinder moves less than 0.1 l0 and turns less than 0.1 degree at any step of the next 2 s
+    (measured: 0.085 l0, 0.005 deg). At the example's l0 = 0.005 it does not yet: the force on
+    the held body settles 0.14 % above its weight and the released body rises 0.79 l0."""
     model, inside, moved, turned = released(1000.0, 2.5)
     assert model.bodies[0].release == 0.5
     assert moved < 0.1 * 0.01, f"moved {moved / 0.01:.3f} l0"

@@ -75,7 +75,7 @@ def load_case(args):
 
 
 def cmd_check(args):
-    from .simulation import build_model, time_step_limits
+    from .simulation import build_model, check_time_step, time_step_limits
 
     cfg = load_case(args)
     model = build_model(cfg)
@@ -86,8 +86,16 @@ def cmd_check(args):
     print(f"steps      {int(round(cfg.time.end / cfg.time.dt))} of dt = {cfg.time.dt:g} s to {cfg.time.end:g} s")
     for name in ("cfl", "viscous"):
         ok = "ok" if cfg.time.dt <= lim[name] else "EXCEEDED"
-        print(f"dt limit   {name:8s} {lim[name]:.3g} s  ({ok}; velocity scale {lim['velocity_scale']:.3g} m/s)" if name == "cfl" else f"dt limit   {name:8s} {lim[name]:.3g} s  ({ok})")
+        scale = f"; velocity scale {lim['velocity_scale']:.3g} m/s" if name == "cfl" else ""
+        print(f"dt limit   {name:8s} {lim[name]:.3g} s  ({ok}{scale})")
+    sys.stdout.flush()
+    check_time_step(cfg, lim, _StderrLog())  # the error `run` would give, or its warning
     return 0
+
+
+class _StderrLog:
+    def warning(self, msg):
+        print(f"igcbsph: warning: {msg}", file=sys.stderr)
 
 
 def cmd_plot(args):
