@@ -23,7 +23,7 @@ class RunLog:
         self.fh.write(f"{stamp} {level:7s} {msg}\n")
 
     def header(self, version, cfg, resumed=False):
-        self._line("info", f"igcbsph {version} {'resumes' if resumed else 'starts'}: {' '.join(sys.argv)}")
+        self._line("info", f"igcbsph {version} {'resumes' if resumed else 'starts'}: {' '.join(['igcbsph', *sys.argv[1:]])}")
         self.fh.write("resolved case:\n" + json.dumps(to_dict(cfg), indent=2, default=list) + "\n")
 
     def info(self, msg):
