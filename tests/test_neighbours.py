@@ -179,3 +179,15 @@ def test_far_outlier_keeps_the_grid_small_and_the_search_exact():
     x = random_points(rng, 300, b.lower, b.length)
     x[0] = (1.0e6, -1.0e6)
     assert_equal_to_brute_force(x, x, b, exclude_self=True)
+
+
+def test_a_non_finite_position_is_a_run_failure_naming_the_point():
+    from igcbsph.errors import RunFailure
+
+    x = np.random.default_rng(3).random((50, 2))
+    x[17, 1] = np.nan
+    box = Box(np.zeros(2), np.ones(2), np.zeros(2, dtype=np.bool_))
+    with pytest.raises(RunFailure, match="source point 17"):
+        find_pairs(x[:5], x, 0.2, 0.07, 0, box)
+    with pytest.raises(RunFailure, match="query point 17"):
+        find_pairs(x, x[:5], 0.2, 0.07, 0, box)

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .errors import RunFailure
 from .kernels import dwdr, w
 
 
@@ -175,6 +176,10 @@ def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False) ->
     """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point."""
     xq = np.ascontiguousarray(x_query, dtype=np.float64)
     xs = np.ascontiguousarray(x_source, dtype=np.float64)
+    for name, x in (("query", xq), ("source", xs)):
+        bad = ~np.isfinite(x).all(axis=1)
+        if bad.any():
+            raise RunFailure(f"non-finite position of {name} point {int(np.argmax(bad))} in the neighbour search")
     args = (xq, xs, float(r_e), float(h), int(kind), box.lower, box.length, box.periodic, exclude_self)
     empty_i = np.empty(0, dtype=np.int64)
     empty_f = np.empty(0)
