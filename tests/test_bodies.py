@@ -147,3 +147,22 @@ def test_paper_case_sinks_then_turns_back(paper_case):
 def test_paper_case_keeps_the_fluid_out_of_the_cylinder(paper_case):
     """No fluid particle inside the cylinder or the tank at any step (checked every 10 steps)."""
     assert paper_case["inside"] == 0
+
+
+def test_a_held_body_stays_until_its_release_then_moves():
+    """body.release: a heavy cylinder does not move (x, v, theta exactly as set up) while held,
+    and once let go sinks: faster than half the start-up acceleration with the added mass
+    rho_f pi R^2, slower than buoyancy without added mass allows."""
+    cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.02", "time.dt=0.001",
+                               "body.0.density=2000.0", "body.0.release=0.05")
+    body = model.bodies[0]
+    x0 = body.x.copy()
+    while model.time < 0.05 - 1e-9:
+        model.advance(cfg.time.dt)
+        assert np.array_equal(body.x, x0) and np.all(body.v == 0.0) and body.theta == 0.0
+    while model.time < 0.15 - 1e-9:
+        model.advance(cfg.time.dt)
+    accel = (2000.0 - 1000.0) * 9.8 / (2000.0 + 1000.0)  # with the added mass rho_f pi R^2
+    bare = (2000.0 - 1000.0) * 9.8 / 2000.0  # buoyancy, no added mass
+    drop = x0[1] - body.x[1]
+    assert 0.5 * 0.5 * accel * 0.1**2 < drop < 0.5 * bare * 0.1**2
