@@ -168,7 +168,7 @@ def test_cavity_centreline_velocities_match_ghia():
 
 # ============================================================ dam break, n^2 = 2
 A, G = 0.1, 9.8  # column width [m] (dam_break.toml), gravity
-SHIFT = 0.25  # T: the simulation at T - SHIFT is compared with the measurement at T (dam_break.toml)
+SHIFT = 0.3  # T: the simulation at T - SHIFT is compared with the measurement at T (dam_break.toml)
 DAM_RUNS = ((0.005, 5.0e-4), (0.0025, 2.5e-4))  # (l0, dt): a/20 and the example's a/40
 DAM_WINDOW = (0.8, 3.0)  # T range of the comparison
 DAM_TOL = 0.10
@@ -179,15 +179,17 @@ def dam_break(l0, dt):
     cfg, model = example("dam_break.toml", f"fluid.spacing={l0}", f"time.dt={dt}")
     scale = math.sqrt(2.0 * G / A)
     T, Z, in_wall = [0.0], [(model.particles.x[:, 0].max() + 0.5 * l0) / A], 0
+    rho_max = 0.0
     while T[-1] < DAM_WINDOW[1] - SHIFT + 0.05:
         model.advance(dt)
         T.append(model.time * scale)
         Z.append((model.particles.x[:, 0].max() + 0.5 * l0) / A)
+        rho_max = max(rho_max, float(model.particles.rho.max()))
         if model.step % 20 == 0:
             in_wall = max(in_wall, particles_in_walls(model))
     ref = MARTIN_MOYCE_N2_2[(MARTIN_MOYCE_N2_2[:, 0] >= DAM_WINDOW[0]) & (MARTIN_MOYCE_N2_2[:, 0] <= DAM_WINDOW[1])]
     rel = np.interp(ref[:, 0] - SHIFT, T, Z) / ref[:, 1] - 1.0
-    return {"error": float(np.abs(rel).max()), "rel": rel, "in_wall": in_wall}
+    return {"error": float(np.abs(rel).max()), "rel": rel, "in_wall": in_wall, "rho_max": rho_max / cfg.fluid.density}
 
 
 @pytest.fixture(scope="module")
@@ -204,3 +206,11 @@ def test_dam_break_front_matches_martin_moyce_and_converges(dam):
 def test_dam_break_water_stays_out_of_the_walls(dam):
     for l0, _ in DAM_RUNS:
         assert dam[l0]["in_wall"] == 0, f"l0 = {l0}: {dam[l0]['in_wall']} particles inside the tank wall"
+
+
+def test_dam_break_surge_is_not_pressed_into_the_floor(dam):
+    """The largest summation density of the run stays within 15 % of rho0 (measured 1.12 at a/20,
+    1.09 at a/40). With the paper's Neumann condition (25) the toe of the surge is pressed to the
+    keep-out distance from the floor and reaches 1.41 and 1.3 rho0."""
+    for l0, _ in DAM_RUNS:
+        assert dam[l0]["rho_max"] < 1.15, f"l0 = {l0}: density up to {dam[l0]['rho_max']:.3f} rho0"
