@@ -1,5 +1,7 @@
 """Rigid bodies: mass properties by quadrature (33)-(35) and momentum conservation (42)-(43)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -27,6 +29,45 @@ def test_box_mass_properties_are_exact():
     assert mp.area == pytest.approx(0.03, rel=1e-12)
     np.testing.assert_allclose(mp.centroid, [1.15, 2.05], rtol=1e-12)
     assert mp.inertia == pytest.approx(500.0 * 0.03 * (0.3**2 + 0.1**2) / 12, rel=1e-12)
+
+
+def disk_polygon(center, R, l0):
+    """Vertices of the O-grid disk's rim (cells of l0): 4n nodes on the circle, from -3 pi / 4."""
+    n = max(2, int(round(math.pi * R / (2.0 * l0))))
+    theta = -0.75 * math.pi + np.arange(4 * n) * (2.0 * math.pi / (4 * n))
+    return np.asarray(center) + R * np.column_stack([np.cos(theta), np.sin(theta)])
+
+
+def polygon_inside_and_distance(x, v):
+    """Inside a convex counter-clockwise polygon, and the distance to its edges."""
+    a, b = v, np.roll(v, -1, axis=0)
+    e = b - a
+    rel = x[:, None, :] - a[None, :, :]
+    cross = e[None, :, 0] * rel[..., 1] - e[None, :, 1] * rel[..., 0]
+    t = np.clip(np.sum(rel * e[None], axis=2) / np.sum(e * e, axis=1)[None], 0.0, 1.0)
+    d = np.linalg.norm(rel - t[..., None] * e[None], axis=2).min(axis=1)
+    return np.all(cross > 0.0, axis=1), d
+
+
+@pytest.mark.parametrize("example, is_body", [("submerged_body.toml", True), ("submerged_cylinder.toml", False)])
+def test_set_up_removes_what_a_body_or_a_wall_covers(example, is_body):
+    """A body takes out only the lattice points inside it (it displaces its own area); a wall
+    also those within l0/2 of it. Counted against the rim polygon, independently of the code."""
+    l0 = 0.01
+    cfg, model = example_model(example, f"fluid.spacing={l0}")
+    part = cfg.body[0] if is_body else cfg.wall[1]
+    v = disk_polygon(part.mesh.center, part.mesh.radius, l0)
+    r = cfg.fluid.region[0]
+    gx = r.lower[0] + (np.arange(int(round(r.size[0] / l0))) + 0.5) * l0
+    gy = r.lower[1] + (np.arange(int(round(r.size[1] / l0))) + 0.5) * l0
+    lattice = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
+    inside, d = polygon_inside_and_distance(lattice, v)
+    expected = inside if is_body else inside | (d < 0.5 * l0 * (1 - 1e-9))
+    assert model.removed_at_setup == int(expected.sum())
+    if is_body:
+        near = ~inside & (d < 0.5 * l0)
+        assert near.sum() > 0  # the rule matters here: these stay, and relaxation moves them off
+    assert particles_inside_parts(model) == 0
 
 
 def momentum(model):
@@ -76,10 +117,10 @@ def test_reactions_balance_the_wall_forces_on_the_fluid():
     assert np.abs(on_fluid + reactions).max() <= 1e-10 * scale
 
 
-def released(density, end, *sets):
-    """The submerged cylinder example at l0 = 0.01 m, run to `end`; (model, max particles inside,
-    largest displacement and rotation of the body from its start)."""
-    cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.01", "time.dt=0.001",
+def released(density, end, *sets, l0=0.01, dt=0.001):
+    """The submerged cylinder example (l0 = 0.01 m unless given), run to `end`; (model, max
+    particles inside, largest displacement and rotation of the body from its start)."""
+    cfg, model = example_model("submerged_body.toml", f"fluid.spacing={l0}", f"time.dt={dt}",
                                f"body.0.density={density}", *sets)
     inside, moved, turned = 0, 0.0, 0.0
     body = model.bodies[0]
@@ -108,13 +149,14 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
 
 
 def test_neutrally_buoyant_cylinder_stays():
-    """Released at rest after the example's 0.5 s of settling (body.release), the neutral
-    cylinder moves less than 0.1 l0 and turns less than 0.1 degree at any step of the next 2 s
-    (measured: 0.085 l0, 0.005 deg). At the example's l0 = 0.005 it does not yet: the force on
-    the held body settles 0.14 % above its weight and the released body rises 0.79 l0."""
-    model, inside, moved, turned = released(1000.0, 2.5)
+    """The example as it is (l0 = 0.005, R = 10 l0, dt = 5e-4): released at rest after its 0.5 s
+    hold, the neutral cylinder moves less than 0.1 l0 and turns less than 0.1 degree at any step
+    of the next 2 s (measured: 0.051 l0, 0.003 deg). Coarser it does not yet: at l0 = 0.00625 and
+    0.01 (R = 8 and 5 l0) it moves 0.44 and 0.46 l0 (the held force is 0.25 % off its weight at
+    l0 = 0.01)."""
+    model, inside, moved, turned = released(1000.0, 2.5, l0=0.005, dt=5.0e-4)
     assert model.bodies[0].release == 0.5
-    assert moved < 0.1 * 0.01, f"moved {moved / 0.01:.3f} l0"
+    assert moved < 0.1 * 0.005, f"moved {moved / 0.005:.3f} l0"
     assert np.degrees(turned) < 0.1, f"turned {np.degrees(turned):.3f} deg"
     assert inside == 0
 

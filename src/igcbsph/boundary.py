@@ -236,12 +236,13 @@ def overlapping(boundary):
     return None
 
 
-def covered(x, parts, l0):
-    """Fluid points inside a part's cells or within l0/2 of them (removed at set-up)."""
+def covered(x, parts, l0, margin=0.5):
+    """Fluid points inside a part's cells or within margin * l0 of them (removed at set-up)."""
     hit = np.zeros(len(x), dtype=np.bool_)
     for p in parts:
         seg = p.all_segments0
         hit |= inside(x, seg)
-        _, _, dist = closest_points(x, seg, search_radius=l0)
-        hit |= dist < 0.5 * l0 * (1.0 - 1e-9)  # a lattice row at exactly l0/2 stays
+        if margin > 0.0:
+            _, _, dist = closest_points(x, seg, search_radius=l0)
+            hit |= dist < margin * l0 * (1.0 - 1e-9)  # a lattice row at exactly margin * l0 stays
     return hit

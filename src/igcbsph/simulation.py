@@ -38,7 +38,14 @@ def build_model(cfg, relaxation=True) -> Model:
     removed = 0
     lattice_x, lattice_m = particles.x, particles.m
     if parts:
-        hit = covered(particles.x, parts, c.l0)
+        # Walls take the lattice points inside or within l0/2 of them. A body takes only those
+        # inside it, so that the water it displaces is close to its own area: the l0/2 ring
+        # around a cylinder of radius 10 l0 is 16 particles more, a void that the surface test
+        # reads as free surface and that closes only over seconds, while buoyancy sees it (held
+        # neutral cylinder, l0 = 0.005: +0.26 % of its weight at 1 s; with this rule within
+        # 0.08 % from 0.2 s on). The set-up relaxation pushes the particles near the body off it.
+        n_walls = len(parts) - len(body_parts)
+        hit = covered(particles.x, parts[:n_walls], c.l0) | covered(particles.x, body_parts, c.l0, margin=0.0)
         removed = int(hit.sum())
         particles = particles.subset(~hit)
         if particles.n == 0:
@@ -290,7 +297,7 @@ class Simulation:
             self.limits = time_step_limits(cfg, self.model)
             check_time_step(cfg, self.limits, self.log)
             if self.model.removed_at_setup:
-                self.log.info(f"{self.model.removed_at_setup} particles inside or within l0/2 of a wall or body removed at set-up")
+                self.log.info(f"{self.model.removed_at_setup} particles inside a body or inside or within l0/2 of a wall removed at set-up")
 
     def run(self):
         cfg, model = self.cfg, self.model
