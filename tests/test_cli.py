@@ -80,6 +80,20 @@ def test_check_small_case(tmp_path, small):
     assert "Traceback" not in proc.stdout + proc.stderr
 
 
+def test_check_warns_of_four_points_under_the_papers_wall_condition(tmp_path):
+    """2x2 Gauss points under igcb.neumann = 'paper' blew up the hydrostatic example at step
+    339; check says so, naming the wall, and says nothing under the default ('auto') or with one
+    point per cell."""
+    case = ROOT / "src" / "igcbsph" / "examples" / "hydrostatic_tank.toml"
+    four = ("--set", "wall.0.integration_points=4")
+    proc = igcbsph("check", case, *four, "--set", "igcb.neumann=paper", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "wall.0 ('tank'): 4 integration points with igcb.neumann = 'paper'" in proc.stderr
+    for extra in (four, ("--set", "igcb.neumann=paper")):
+        proc = igcbsph("check", case, *extra, cwd=tmp_path)
+        assert proc.returncode == 0 and "integration points" not in proc.stderr, proc.stderr
+
+
 @pytest.mark.parametrize("command", ["check", "run"])
 @pytest.mark.parametrize(
     "old, new, words",

@@ -81,3 +81,28 @@ def test_mirrored_divergence_velocity_doubles_the_first_slope():
 def test_shepard_ghosts_under_read_the_slope():
     """SPEC 5.2 confirmed: one-sided Shepard ghosts next to the wall give about 0.77 of the slope."""
     assert first_step_slope("igcb.ghost=shepard") < 0.9
+
+
+def largest_pressure_errors(steps, *overrides):
+    """Largest |p - rho g (H - y)| / (rho g H) over the particles, step by step, from rest."""
+    cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.01", "time.dt=0.001", *overrides)
+    worst = []
+    for _ in range(steps):
+        model.advance(cfg.time.dt)
+        P = model.particles
+        worst.append(float(np.abs(P.p - RHO * G * (H - P.x[:, 1])).max() / (RHO * G * H)))
+    return np.array(worst)
+
+
+@pytest.mark.parametrize("overrides", [("wall.0.integration_points=1",), ("wall.0.integration_points=4",)],
+                         ids=["1ip", "4ip"])
+def test_no_odd_even_pressure_oscillation_at_the_corners(overrides):
+    """With 2x2 Gauss points the wall part of (18) gives the particles next to a wall 1.6 % too
+    much density (2.3 % in a corner: a half lattice sum plus the exact wall integral is not the
+    full lattice sum, which the one-point rule reproduces). Under the paper's (25) the corners
+    then start an odd-even pressure oscillation (the example at l0 = 0.005 blew up at step 339),
+    so the default igcb.neumann = "auto" takes the projection form there. From step 21 to 60 the
+    worst particle must stay within 10 % of rho g H (measured: 1 point 0.44 %, 4 points 4.8 %;
+    4 points under (25), igcb.neumann = "paper": 244 %)."""
+    worst = largest_pressure_errors(60, *overrides)
+    assert worst[20:].max() < 0.10, f"largest error {worst[20:].max():.3f} of rho g H (steps 21-60)"

@@ -75,7 +75,7 @@ def load_case(args):
 
 
 def cmd_check(args):
-    from .simulation import build_model, check_time_step, time_step_limits
+    from .simulation import build_model, check_time_step, check_wall_condition, time_step_limits
 
     cfg = load_case(args)
     model = build_model(cfg)
@@ -90,6 +90,7 @@ def cmd_check(args):
         print(f"dt limit   {name:8s} {lim[name]:.3g} s  ({ok}{scale})")
     sys.stdout.flush()
     check_time_step(cfg, lim, _StderrLog())  # the error `run` would give, or its warning
+    check_wall_condition(cfg, _StderrLog())
     return 0
 
 

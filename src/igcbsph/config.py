@@ -269,11 +269,12 @@ class IGCB:
         check=in_range(0.0, 0.5),
     )
     neumann: str = key(
-        "paper",
+        "auto",
         "wall pressure gradient in (26): 'paper' rho (g - a_wall) . n (25), or 'projection' "
         "rho/dt (u*_g - v_wall^{n+1}) . n, which equals (25) for fluid that does not cross the wall "
-        "and pushes back fluid that does",
-        choices=("projection", "paper"),
+        "and pushes back fluid that does; 'auto': projection at walls and bodies with more than one "
+        "integration point per cell (under (25) their corners oscillate odd-even), (25) elsewhere",
+        choices=("auto", "projection", "paper"),
     )
 
 

@@ -102,7 +102,17 @@ class Model:
         self.boundary = boundary if boundary is not None and boundary.size else None
         self.ghost_mode = GHOST_IDS[igcb.ghost] if igcb else HYBRID
         self.copy_divergence = igcb is None or igcb.divergence_velocity == "copy"
-        self.projection_neumann = igcb is not None and igcb.neumann == "projection"
+        # integration points whose Neumann condition (26) is the projection form, not (25)
+        mode = igcb.neumann if igcb is not None else "paper"
+        if self.boundary is None or mode == "paper":
+            self.projection_at = None
+        elif mode == "projection":
+            self.projection_at = np.ones(self.boundary.size, dtype=np.bool_)
+        else:  # auto: where a part has more than one point per cell (see config.IGCB.neumann)
+            self.projection_at = np.zeros(self.boundary.size, dtype=np.bool_)
+            for part in self.boundary.parts:
+                self.projection_at[part.ips] = part.n_ip > 1
+        self.projection_neumann = self.projection_at is not None and bool(self.projection_at.any())
         self._u_star_g, self._dt = None, None
         self._closure = None  # closed fluid: (row of the pinned particle, response to a unit source)
         self.wall_gap = igcb.keep_out * c.l0 if igcb is not None else 0.0
@@ -166,10 +176,10 @@ class Model:
         wall and pushes back a particle that does (v^{n+1} = v + dt a_wall).
         """
         B, c = self.boundary, self.c
+        dn = np.sum((c.g - B.a) * B.n, axis=1)
         if self.projection_neumann and self._u_star_g is not None:
-            dn = np.sum(((self._u_star_g - B.v) / self._dt - B.a) * B.n, axis=1)
-        else:
-            dn = np.sum((c.g - B.a) * B.n, axis=1)
+            projection = np.sum(((self._u_star_g - B.v) / self._dt - B.a) * B.n, axis=1)
+            dn = np.where(self.projection_at, projection, dn)
         return B.d * c.rho0 * dn
 
     def predictor(self, dt):

@@ -106,6 +106,22 @@ def check_time_step(cfg, limits, log):
             log.warning(msg)
 
 
+def check_wall_condition(cfg, log):
+    """2x2 Gauss points under the paper's (25) oscillate odd-even at concave corners (the wall
+    part of (18) then overshoots the lattice there by 2.3 %); the projection form settles."""
+    if cfg.igcb.neumann != "paper":
+        return
+    for where, parts in (("wall", cfg.wall), ("body", cfg.body)):
+        for k, part in enumerate(parts):
+            if part.integration_points > 1:
+                log.warning(
+                    f"{where}.{k} ('{part.name}'): {part.integration_points} integration points with "
+                    "igcb.neumann = 'paper' can oscillate odd-even at corners and blow up; "
+                    "igcb.neumann = 'auto' (the default) or 'projection' does not"
+                )
+                return
+
+
 def check_regions_in_tanks(cfg):
     """Every fluid region lies inside every tank wall (its inside, up to its top if open)."""
     for w in cfg.wall:
@@ -296,6 +312,7 @@ class Simulation:
         else:
             self.limits = time_step_limits(cfg, self.model)
             check_time_step(cfg, self.limits, self.log)
+            check_wall_condition(cfg, self.log)
             if self.model.removed_at_setup:
                 self.log.info(f"{self.model.removed_at_setup} particles inside a body or inside or within l0/2 of a wall removed at set-up")
 
