@@ -112,7 +112,8 @@ class Model:
             self.projection_at = np.zeros(self.boundary.size, dtype=np.bool_)
             for part in self.boundary.parts:
                 self.projection_at[part.ips] = part.n_ip > 1
-        self.projection_neumann = self.projection_at is not None and bool(self.projection_at.any())
+            if not self.projection_at.any():
+                self.projection_at = None
         self._u_star_g, self._dt = None, None
         self._closure = None  # closed fluid: (row of the pinned particle, response to a unit source)
         self.wall_gap = igcb.keep_out * c.l0 if igcb is not None else 0.0
@@ -177,7 +178,7 @@ class Model:
         """
         B, c = self.boundary, self.c
         dn = np.sum((c.g - B.a) * B.n, axis=1)
-        if self.projection_neumann and self._u_star_g is not None:
+        if self.projection_at is not None and self._u_star_g is not None:
             projection = np.sum(((self._u_star_g - B.v) / self._dt - B.a) * B.n, axis=1)
             dn = np.where(self.projection_at, projection, dn)
         return B.d * c.rho0 * dn
@@ -201,7 +202,7 @@ class Model:
             # SPEC 5.1: the mirror counts the wall twice (the Neumann condition already does)
             u_k = self.wall_velocity(u_star, condition=not self.copy_divergence)
             div += wop.divergence(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, u_k, u_star)
-        if self.boundary and self.projection_neumann:
+        if self.projection_at is not None:
             self._u_star_g, self._dt = self.wall_velocity(u_star, condition=False), dt
         drho = c.rho_ref - P.rho
         if c.alpha_compression_near_surface:

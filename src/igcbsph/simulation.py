@@ -32,9 +32,9 @@ def build_model(cfg, relaxation=True) -> Model:
     c = constants_from(cfg)
     particles = from_regions(cfg.fluid.region, cfg.fluid.spacing, cfg.fluid.density)
     check_inside_domain(particles.x, cfg, "at set-up")
-    parts = walls_from_config(cfg, c.l0, c.r_e)
-    body_parts, bodies = bodies_from_config(cfg, c.l0, c.r_e, len(parts))
-    parts += body_parts
+    wall_parts = walls_from_config(cfg, c.l0, c.r_e)
+    body_parts, bodies = bodies_from_config(cfg, c.l0, c.r_e, len(wall_parts))
+    parts = wall_parts + body_parts
     removed = 0
     lattice_x, lattice_m = particles.x, particles.m
     if parts:
@@ -44,8 +44,7 @@ def build_model(cfg, relaxation=True) -> Model:
         # reads as free surface and that closes only over seconds, while buoyancy sees it (held
         # neutral cylinder, l0 = 0.005: +0.26 % of its weight at 1 s; with this rule within
         # 0.08 % from 0.2 s on). The set-up relaxation pushes the particles near the body off it.
-        n_walls = len(parts) - len(body_parts)
-        hit = covered(particles.x, parts[:n_walls], c.l0) | covered(particles.x, body_parts, c.l0, margin=0.0)
+        hit = covered(particles.x, wall_parts, c.l0) | covered(particles.x, body_parts, c.l0, margin=0.0)
         removed = int(hit.sum())
         particles = particles.subset(~hit)
         if particles.n == 0:
