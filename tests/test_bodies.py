@@ -151,9 +151,8 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
 def test_neutrally_buoyant_cylinder_stays():
     """The example as it is (l0 = 0.005, R = 10 l0, dt = 5e-4): released at rest after its 0.5 s
     hold, the neutral cylinder moves less than 0.1 l0 and turns less than 0.1 degree at any step
-    of the next 2 s (measured: 0.051 l0, 0.003 deg). Coarser it does not yet: at l0 = 0.00625 and
-    0.01 (R = 8 and 5 l0) it moves 0.44 and 0.46 l0 (the held force is 0.25 % off its weight at
-    l0 = 0.01)."""
+    of the next 2 s (measured: 0.051 l0, 0.003 deg). Coarser it does not yet: at l0 = 0.00625 (R = 8 l0)
+    it moves 0.44 l0; at l0 = 0.01 (R = 5 l0, dt = 5e-4) 0.15 l0 and 0.12 deg."""
     model, inside, moved, turned = released(1000.0, 2.5, l0=0.005, dt=5.0e-4)
     assert model.bodies[0].release == 0.5
     assert moved < 0.1 * 0.005, f"moved {moved / 0.005:.3f} l0"

@@ -123,6 +123,21 @@ def test_disk_nodes_on_circle_and_polygon_area():
         assert a.min() > 0.2 * cell**2 and a.max() < 1.5 * cell**2
 
 
+@pytest.mark.parametrize("r_over_cell", [5.0, 6.4, 8.9, 10.0])
+def test_disk_rings_are_one_cell_thick_on_the_axes(r_over_cell):
+    """Out from the inner square the rings step by exactly `cell` along the x axis, so that
+    the rim cells continue a fluid lattice of that spacing (at r = 5 cells they used to be 1.25
+    cells thick). These radii give an even count per quarter, so nodes lie on the axis."""
+    c, cell = np.array([0.3, 0.1]), 0.02
+    m = disk(c, r_over_cell * cell, cell)
+    d = m.points - c
+    on_axis = np.sort(d[(np.abs(d[:, 1]) < 1e-12) & (d[:, 0] > 0), 0])
+    r = r_over_cell * cell
+    assert abs(on_axis[-1] - r) < 1e-12
+    # the two outermost rings, the cells the fluid next to the rim sees
+    assert np.allclose(np.diff(on_axis[-3:]), cell, atol=1e-12, rtol=0), np.diff(on_axis) / cell
+
+
 def test_disk_area_converges_at_second_order():
     r = 1.0
     errors = []

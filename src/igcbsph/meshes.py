@@ -161,8 +161,15 @@ def disk(center, radius, cell, name="disk"):
     r = float(radius)
     # 4n cells around so that the outer arcs are about `cell` long.
     n = max(2, int(round(math.pi * r / (2.0 * cell))))
-    a = 0.5 * r  # half-side of the inner square: keeps corner cells well shaped
-    m = max(1, int(round((r - a) / cell)))
+    # m rings out from an inner square of half-side a = r - m cell (about r/2, which keeps the
+    # corner cells well shaped): on the axes the rings are then exactly `cell` thick, so that the
+    # cells at the rim continue the fluid's lattice. With rings 1.25 cells thick (r = 5 cells,
+    # a = r/2) the held neutral cylinder of issue 4 felt 0.4 % less than its weight at l0 = 0.01,
+    # with this rule within 0.1 %.
+    m = max(1, int(round(0.5 * r / cell)))
+    a = r - m * cell
+    if not 0.3 * r <= a <= 0.7 * r:  # a disk of a few cells: the even split
+        a = 0.5 * r
     s = np.linspace(-a, a, n + 1)
     gx, gy = np.meshgrid(s, s, indexing="ij")
     inner = np.stack([gx.ravel(), gy.ravel()], axis=1)
