@@ -164,7 +164,7 @@ def disk(center, radius, cell, name="disk"):
     # m rings out from an inner square of half-side a = r - m cell (about r/2, which keeps the
     # corner cells well shaped): on the axes the rings are then exactly `cell` thick, so that the
     # cells at the rim continue the fluid's lattice. With rings 1.25 cells thick (r = 5 cells,
-    # a = r/2) the held neutral cylinder of issue 4 felt 0.4 % less than its weight at l0 = 0.01,
+    # a = r/2) a held neutral cylinder felt 0.4 % less than its weight at l0 = 0.01,
     # with this rule within 0.1 %.
     m = max(1, int(round(0.5 * r / cell)))
     a = r - m * cell
