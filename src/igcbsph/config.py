@@ -94,6 +94,15 @@ class ISPH:
         "particles solved with p = -p_i in the empty part of their kernel: p = 0 at the surface)",
         choices=("zero", "mirror"),
     )
+    gradient: str = key(
+        "symmetric",
+        "pressure gradient (9), (19): 'symmetric' (p_i + p_j, the paper) or 'consistent' (the same less "
+        "its zero-order part 2 p_i sum V grad W, except at surface particles and their neighbours, where "
+        "the symmetric form is the difference form completed by the mirror pressure; the walls' "
+        "reactions keep the symmetric part). Under pressure the zero-order part makes the square "
+        "lattice slide towards a hexagonal one (README, still water)",
+        choices=("symmetric", "consistent"),
+    )
     reference_density: str = key(
         "lattice",
         "rho0 in the density term: 'lattice' (the summation density of a full lattice, SPEC 5.6) or 'nominal'",
@@ -116,7 +125,21 @@ class Poisson:
 @dataclass(frozen=True)
 class Shifting:
     enabled: bool = key(False, "particle shifting (Lind et al. 2012); off for the paper's cases")
-    coefficient: float = key(2.0, "A in dr = -A h |u|_max dt grad C (Lind et al. 2012 use 2)", check=positive)
+    coefficient: float = key(2.0, "A in dr = -A h |u_i| dt grad C (form 'velocity'; Lind et al. 2012 use 2)", check=positive)
+    form: str = key(
+        "velocity",
+        "shifting distance: 'velocity' (-A h |u_i| dt grad C, Lind et al. 2012) or 'constant' "
+        "(-D h^2 grad C every step, D = shifting.diffusion: it also acts in still water)",
+        choices=("velocity", "constant"),
+    )
+    diffusion: float = key(0.05, "D in dr = -D h^2 grad C (form 'constant')", check=in_range(0.0, 0.25))
+    near_surface: str = key(
+        "surface",
+        "at the free surface: 'surface' (only the tangential part at surface particles, Lind et al. 2012) "
+        "or 'band' (only the tangential part at surface particles and their neighbours, the normal from "
+        "the kernel's zero-order moment, as Khayyer et al. 2017; none at band particles next to a wall)",
+        choices=("surface", "band"),
+    )
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,9 @@ class Constants:
     shifting: float  # Lind's A; 0 switches shifting off
     surface_mirror: bool  # free-surface pressure: odd mirror (True) or p = 0 at surface particles
     lattice_f_sum: float  # -sum_j m_j f_ij over a full lattice (the Laplacian's diagonal scale)
+    consistent_gradient: bool = False  # take the zero-order part out of (19) where the kernel is complete
+    shifting_diffusion: float = 0.0  # D of the constant form dr = -D h^2 grad C; 0: Lind's velocity form
+    shifting_band: bool = False  # tangential-only shifting at surface particles and their neighbours
 
     @property
     def w0(self):
@@ -75,6 +78,9 @@ def constants_from(cfg) -> Constants:
         shifting=cfg.shifting.coefficient if cfg.shifting.enabled else 0.0,
         surface_mirror=cfg.isph.surface_pressure == "mirror",
         lattice_f_sum=lattice_sum(l0, rho0, r_e, h, kernel, "f"),
+        consistent_gradient=cfg.isph.gradient == "consistent",
+        shifting_diffusion=cfg.shifting.diffusion if cfg.shifting.form == "constant" else 0.0,
+        shifting_band=cfg.shifting.near_surface == "band",
     )
 
 
@@ -118,6 +124,7 @@ class Model:
         self._closure = None  # closed fluid: (row of the pinned particle, response to a unit source)
         self.wall_gap = igcb.keep_out * c.l0 if igcb is not None else 0.0
         self.kept_out = 0
+        self.internal_force = np.zeros(2)
         self.time = 0.0
         self.step = 0
         self._timer = {}
@@ -412,7 +419,35 @@ class Model:
             wq = self.wpairs
             self.p_wall = self.wall_pressure(p)
             acc += wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, self.p_wall, p, P.rho, P.m, self.reaction)
+        self.internal_force = np.zeros(2)  # sum of the fluid's non-pairwise forces this step
+        if self.c.consistent_gradient:
+            change = self.consistent_change(p, acc)
+            acc += change
+            self.internal_force = P.m @ change
         return u_star + dt * acc
+
+    def consistent_change(self, p, acc_symmetric):
+        """What turns (19) into the difference form away from the free surface ('consistent').
+
+        (p_i + p_j) = (p_j - p_i) + 2 p_i: the symmetric gradient holds a zero-order part
+        2 p_i sum_j V_j grad W_ij (+ the wall's sum_k w_k grad W_ik). It vanishes on a regular,
+        complete support, but its derivative does not: under the absolute pressure it drives the
+        rows of a square lattice to slide into a hexagonal packing (README, still water). The
+        difference form -1/rho_i [sum_j V_j (p_j - p_i) + sum_k w_k (p_k - p_i)] grad W has no such
+        part. At surface particles and their neighbours the symmetric form is the difference form
+        completed by the mirror pressure -p_i beyond the surface, so it is kept there. The walls'
+        reactions keep the symmetric wall part, so walls and bodies carry the pressure level; the
+        change is internal to the fluid and its sum is not zero (reported in run.json).
+        """
+        P, q = self.particles, self.pairs
+        acc = op.pressure_acceleration_difference(q.start, q.j, q.x_ij, q.f, P.m, P.rho, p)
+        if self.boundary:
+            wq = self.wpairs
+            p_k = self.p_wall
+            reaction = np.zeros_like(self.reaction)  # not booked: the symmetric part was
+            acc += wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, p_k, -p, P.rho, P.m, reaction)
+        interior = ~op.any_neighbour(q.start, q.j, P.surface)
+        return np.where(interior[:, None], acc - acc_symmetric, 0.0)
 
     def move(self, dt):
         """x^{n+1} = x^n + dt u^{n+1}, then periodic wrap; optionally no crossing of walls."""

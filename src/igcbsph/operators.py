@@ -97,6 +97,28 @@ def pressure_acceleration(start, j, x_ij, f, m, rho, p_):
 
 
 @numba.njit(cache=True, parallel=True)
+def pressure_acceleration_difference(start, j, x_ij, f, m, rho, p_):
+    """-grad p_i / rho_i in the difference form -1/rho_i sum_j (m_j/rho_j) (p_j - p_i) grad_i W_ij.
+
+    Zero-order consistent (a uniform pressure gives nothing, however the particles lie), but the
+    pair forces are not antisymmetric: their sum is not zero.
+    """
+    n = len(start) - 1
+    acc = np.empty((n, 2))
+    for i in numba.prange(n):
+        sx = 0.0
+        sy = 0.0
+        for p in range(start[i], start[i + 1]):
+            k = j[p]
+            a = m[k] / rho[k] * (p_[k] - p_[i]) * f[p]
+            sx += a * x_ij[p, 0]
+            sy += a * x_ij[p, 1]
+        acc[i, 0] = -sx / rho[i]
+        acc[i, 1] = -sy / rho[i]
+    return acc
+
+
+@numba.njit(cache=True, parallel=True)
 def gradient_vector(start, j, x_ij, f, m, rho, u):
     """grad u_i = 1/rho_i sum_j m_j (u_j - u_i) (x) grad_i W_ij (for the shifting correction)."""
     n = len(start) - 1
@@ -140,3 +162,16 @@ def coefficient_sum(start, j, f, m):
             s -= m[j[p]] * f[p]
         out[i] = s
     return out
+
+
+@numba.njit(cache=True, parallel=True)
+def kernel_gradient_sum(start, j, x_ij, f, vol):
+    """sum_j V_j grad_i W_ij: zero on a complete, regular support (the zero-order moment)."""
+    n = len(start) - 1
+    g = np.zeros((n, 2))
+    for i in numba.prange(n):
+        for p in range(start[i], start[i + 1]):
+            a = vol[j[p]] * f[p]
+            g[i, 0] += a * x_ij[p, 0]
+            g[i, 1] += a * x_ij[p, 1]
+    return g

@@ -1,8 +1,9 @@
 """Optional particle shifting (Lind et al. 2012, J. Comput. Phys. 231): keeps the lattice regular.
 
-dr_i = -D grad C_i with D = A h |u_i| dt, grad C_i = sum_j (m_j/rho_j) (1 + R (W_ij/W(l0))^n)
+dr_i = -D grad C_i with D = A h |u_i| dt (Lind's form) or D = D_0 h^2 (a fixed diffusion), grad C_i = sum_j (m_j/rho_j) (1 + R (W_ij/W(l0))^n)
 grad_i W_ij (R = 0.2, n = 4 against the tensile instability), then u and p are corrected to
-the new position by a first-order Taylor step. At free-surface particles only the component
+the new position by a first-order Taylor step. At free-surface particles (or the whole band of
+surface particles and their neighbours, as Khayyer, Gotoh and Shimizu 2017) only the component
 along the surface is kept, so the surface does not diffuse outward.
 """
 
@@ -30,21 +31,37 @@ def concentration_gradient(start, j, x_ij, w_ij, f, m, rho, w_l0):
 
 
 def shift(model, dt):
-    """Move the particles by Lind's shifting distance and Taylor-correct u and p."""
-    P, q, c = model.particles, model.pairs, model.c
+    """Move the particles by the shifting distance and Taylor-correct u to the new position."""
+    P, q, c, B = model.particles, model.pairs, model.c, model.boundary
     w_l0 = w(c.l0, c.h, c.kernel)
     grad_c = concentration_gradient(q.start, q.j, q.x_ij, q.w, q.f, P.m, P.rho, w_l0)
-    if model.boundary:
+    if B:
         # the wall completes the kernel as in (18) (m_j/rho_j -> w_k): without it the truncated
         # support next to a wall reads as a free surface and shifting pushes the particles into it
-        B, wq = model.boundary, model.wpairs
+        wq = model.wpairs
         grad_c += concentration_gradient(wq.start, wq.j, wq.x_ij, wq.w, wq.f, B.w, np.ones(B.size), w_l0)
-    speed = np.linalg.norm(P.u, axis=1)
-    dr = -(c.shifting * c.h * dt) * speed[:, None] * grad_c
+    if c.shifting_diffusion > 0.0:
+        # a fixed diffusion per step: it keeps still water regular, where |u| is round-off
+        dr = -(c.shifting_diffusion * c.h * c.h) * grad_c
+    else:
+        speed = np.linalg.norm(P.u, axis=1)
+        dr = -(c.shifting * c.h * dt) * speed[:, None] * grad_c
     if P.surface.any():
-        s = P.surface
-        normal = grad_c[s] / np.maximum(np.linalg.norm(grad_c[s], axis=1), 1e-300)[:, None]
+        if c.shifting_band:
+            # the rows under the surface have a truncated kernel too: their grad C points out of
+            # the water, and shifting them along it pulls the surface open
+            s = op.any_neighbour(q.start, q.j, P.surface)
+            moment = op.kernel_gradient_sum(q.start, q.j, q.x_ij, q.f, P.m / P.rho)
+            if B:
+                moment += op.kernel_gradient_sum(wq.start, wq.j, wq.x_ij, wq.f, B.w)
+            normal = moment[s] / np.maximum(np.linalg.norm(moment[s], axis=1), 1e-300)[:, None]
+        else:
+            s = P.surface
+            normal = grad_c[s] / np.maximum(np.linalg.norm(grad_c[s], axis=1), 1e-300)[:, None]
         dr[s] -= np.sum(dr[s] * normal, axis=1)[:, None] * normal
+        if c.shifting_band and B:
+            # at the contact line the wall above the water tilts the normal: no shift there
+            dr[s & (np.diff(wq.start) > 0)] = 0.0
     # keep any single shift below a fifth of the spacing
     limit = 0.2 * c.l0
     mag = np.linalg.norm(dr, axis=1)

@@ -152,6 +152,7 @@ class RunStats:
     phases: dict = field(default_factory=dict)
     poisson_iterations: list = field(default_factory=list)
     status: str = "running"
+    internal_force_max: float = 0.0  # largest |sum of the fluid's non-pairwise forces| of a step [N/m]
 
 
 class Writers:
@@ -393,6 +394,7 @@ class Simulation:
         for name, v in report.phases.items():
             self.stats.phases[name] = self.stats.phases.get(name, 0.0) + v
         self.stats.poisson_iterations.append(report.poisson.iterations)
+        self.stats.internal_force_max = max(self.stats.internal_force_max, float(np.linalg.norm(self.model.internal_force)))
 
     def _guard(self, model, k):
         """Non-finite values, particles out of the domain or too fast stop the run; a CFL number
@@ -445,5 +447,7 @@ class Simulation:
                     "last": int(it[-1]) if len(it) else 0,
                 },
                 "dt_limits": self.limits,
+                # 0 with the symmetric gradient; isph.gradient = 'consistent' is not pairwise antisymmetric
+                "internal_force_max": self.stats.internal_force_max,
             },
         )

@@ -1,0 +1,131 @@
+"""Why still water at low viscosity stirs itself, and the two method options that act on it.
+
+The symmetric gradient (9), (19) holds a zero-order part -(2 p_i / rho_i) grad_i sum_j V_j W_ij.
+Linearised about a lattice under a pressure p, it moves particle displacements xi by
+xi'' = -(2 p V / rho) D(k) xi, with D(k) = sum_R (1 - cos k.R) Hess W(R) the dynamical matrix of
+the pair function W. A negative eigenvalue lambda of D grows at sigma = sqrt(2 p |lambda| / rho)
+(lambda in units of l0^-4 V^-1). The tests below check the sign of that eigenvalue on the square
+start lattice and on a hexagonal one, that 'consistent' takes the zero-order part out where
+the kernel is complete and leaves the free surface's rows on the symmetric form, and that the
+constant shifting form acts in still water, where Lind's velocity form does nothing.
+"""
+
+import numpy as np
+
+from igcbsph import config
+from igcbsph.kernels import KERNEL_IDS, dwdr, smoothing_length
+from igcbsph.simulation import build_model
+
+from helpers import EXAMPLES
+
+
+def dynamical_matrix_min(kernel, lattice, ratio=3.3, n_k=25):
+    """Smallest eigenvalue of D(k) over the Brillouin zone, l0 = 1 (square) or equal area (hex)."""
+    kind = KERNEL_IDS[kernel]
+    h = smoothing_length(kind, ratio)
+    n = int(np.ceil(ratio)) + 2
+    cells = [(a, b) for a in range(-n, n + 1) for b in range(-n, n + 1)]
+    if lattice == "square":
+        R = np.array(cells, dtype=float)
+    else:
+        s = np.sqrt(2.0 / np.sqrt(3.0))
+        R = np.array([(a + 0.5 * b, b * np.sqrt(3.0) / 2.0) for a, b in cells]) * s
+    r = np.hypot(R[:, 0], R[:, 1])
+    keep = (r > 0) & (r < ratio)
+    R, r = R[keep], r[keep]
+    eps = 1e-6
+    d1 = np.array([dwdr(q, h, kind) for q in r])
+    d2 = np.array([(dwdr(q + eps, h, kind) - dwdr(q - eps, h, kind)) / (2 * eps) for q in r])
+    e = R / r[:, None]
+    ee = e[:, :, None] * e[:, None, :]
+    hess = d2[:, None, None] * ee + (d1 / r)[:, None, None] * (np.eye(2) - ee)
+    lowest = np.inf
+    for kx in np.linspace(0.0, np.pi, n_k):
+        for ky in np.linspace(0.0, np.pi, n_k):
+            c = 1.0 - np.cos(R @ np.array([kx, ky]))
+            lowest = min(lowest, np.linalg.eigvalsh(np.tensordot(c, hess, axes=1))[0])
+    return lowest
+
+
+def test_square_lattice_is_a_saddle_of_the_zero_order_term_and_the_hexagonal_is_not():
+    # the quintic at r_e = 3.3 l0: the square lattice has a sliding-rows mode of negative
+    # stiffness, so the absolute pressure makes it grow; the hexagonal lattice has none
+    square = dynamical_matrix_min("quintic", "square")
+    hexagonal = dynamical_matrix_min("quintic", "hex")
+    assert square < -1e-3
+    assert hexagonal > -1e-9
+    # the growth rate it predicts 2 rows above the floor of a 0.4 m deep tank at l0 = 0.01
+    # (p / rho = g (0.4 - 0.025)) is of the order of the 22 /s measured there (KE x8000 in 0.2 s)
+    l0 = 0.01
+    sigma = np.sqrt(2.0 * 9.8 * 0.375 * abs(square)) / l0
+    assert 15.0 < sigma < 35.0
+    # no kernel the solver offers makes the square lattice stable at the paper's support
+    for kernel in ("wendland2", "cubic"):
+        assert dynamical_matrix_min(kernel, "square") < 0.0
+
+
+def periodic_model(*overrides, jitter=0.0):
+    cfg = config.load(EXAMPLES / "taylor_green.toml", ["physics.gravity=[0.0, 0.0]", *overrides])
+    model = build_model(cfg)
+    if jitter:
+        rng = np.random.default_rng(1)
+        model.particles.x = model.particles.x + jitter * model.c.l0 * (2.0 * rng.random(model.particles.x.shape) - 1.0)
+        model.wrap_periodic()
+        model.update_neighbours()
+    return model
+
+
+def pressure_acceleration(model, p):
+    """The corrector's -grad p / rho for a pressure field p, from u* = 0 and dt = 1."""
+    return model.corrector(np.zeros_like(model.particles.u), p, 1.0)
+
+
+def test_consistent_gradient_of_a_uniform_pressure_is_zero_on_a_disordered_lattice():
+    # zero-order consistency: a uniform pressure pushes nothing, however the particles lie
+    symmetric = periodic_model("isph.gradient=symmetric", jitter=0.1)
+    consistent = periodic_model("isph.gradient=consistent", jitter=0.1)
+    assert np.allclose(symmetric.particles.x, consistent.particles.x)
+    p = np.full(symmetric.particles.n, 1.0e4)
+    a_sym = pressure_acceleration(symmetric, p)
+    a_con = pressure_acceleration(consistent, p)
+    scale = 1.0e4 / (symmetric.c.rho0 * symmetric.c.l0)  # p / (rho l0), the size of a pressure force
+    assert np.abs(a_sym).max() > 0.05 * scale  # the symmetric form does push
+    assert np.abs(a_con).max() < 1e-10 * scale
+    # and for a linear pressure the two differ by exactly the zero-order part's sum
+    x = symmetric.particles.x
+    p = 1.0e4 + 500.0 * x[:, 0]
+    residual = symmetric.particles.m @ (pressure_acceleration(consistent, p) - pressure_acceleration(symmetric, p))
+    assert np.allclose(residual, consistent.internal_force, rtol=1e-9, atol=1e-12 * scale)
+    assert symmetric.internal_force.tolist() == [0.0, 0.0]
+
+
+def test_consistent_gradient_keeps_the_symmetric_form_under_the_free_surface():
+    # in still water the surface particles and their neighbours keep (19) as the paper has it,
+    # the mirror-completed difference form; deeper down the two differ by the zero-order part
+    overrides = ("fluid.spacing=0.02", "fluid.relaxation_steps=0")
+    cfg_s = config.load(EXAMPLES / "hydrostatic_tank.toml", [*overrides, "isph.gradient=symmetric"])
+    cfg_c = config.load(EXAMPLES / "hydrostatic_tank.toml", [*overrides, "isph.gradient=consistent"])
+    sym, con = build_model(cfg_s), build_model(cfg_c)
+    P = sym.particles
+    H = P.x[:, 1].max() + 0.5 * sym.c.l0
+    p = 1000.0 * 9.8 * (H - P.x[:, 1])
+    a_sym, a_con = pressure_acceleration(sym, p), pressure_acceleration(con, p)
+    top = P.x[:, 1] > H - sym.c.r_e - sym.c.l0  # the surface rows and the rows within r_e under them
+    assert np.array_equal(a_sym[top], a_con[top])
+    assert np.abs(a_sym[~top] - a_con[~top]).max() > 0.0
+
+
+def test_constant_shifting_acts_in_still_water_where_the_velocity_form_does_not():
+    # a jittered lattice at rest: Lind's form (|u| = 0) leaves it, the constant form orders it
+    for form, moves in (("velocity", False), ("constant", True)):
+        model = periodic_model("shifting.enabled=true", f"shifting.form={form}", jitter=0.1)
+        model.particles.u[:] = 0.0
+        x0 = model.particles.x.copy()
+        spread0 = np.std(model.particles.rho)
+        for _ in range(20):
+            model.shift(1e-3)
+            model.update_neighbours()
+        assert (np.abs(model.particles.x - x0).max() > 0.01 * model.c.l0) == moves
+        if moves:
+            assert np.std(model.particles.rho) < 0.5 * spread0
+        assert np.abs(model.particles.u).max() == 0.0  # still water stays at rest
