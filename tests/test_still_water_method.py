@@ -11,6 +11,7 @@ constant shifting form acts in still water, where Lind's velocity form does noth
 """
 
 import numpy as np
+import pytest
 
 from igcbsph import config
 from igcbsph.kernels import KERNEL_IDS, dwdr, smoothing_length
@@ -59,9 +60,13 @@ def test_square_lattice_is_a_saddle_of_the_zero_order_term_and_the_hexagonal_is_
     l0 = 0.01
     sigma = np.sqrt(2.0 * 9.8 * 0.375 * abs(square)) / l0
     assert 15.0 < sigma < 35.0
-    # no kernel the solver offers makes the square lattice stable at the paper's support
+    # no kernel the solver offers makes the square lattice stable at the paper's support, but
+    # the quintic is stable in a window of wider supports (3.6-3.9 l0, h = 1.2-1.3 l0)
     for kernel in ("wendland2", "cubic"):
         assert dynamical_matrix_min(kernel, "square") < 0.0
+    for ratio in (3.65, 3.75, 3.85):
+        assert dynamical_matrix_min("quintic", "square", ratio=ratio) > -1e-9
+    assert dynamical_matrix_min("quintic", "square", ratio=3.5) < -1e-4
 
 
 def periodic_model(*overrides, jitter=0.0):
@@ -99,10 +104,11 @@ def test_consistent_gradient_of_a_uniform_pressure_is_zero_on_a_disordered_latti
     assert symmetric.internal_force.tolist() == [0.0, 0.0]
 
 
-def test_consistent_gradient_keeps_the_symmetric_form_under_the_free_surface():
+@pytest.mark.parametrize("radius", [3.3, 3.75])
+def test_consistent_gradient_keeps_the_symmetric_form_under_the_free_surface(radius):
     # in still water the surface particles and their neighbours keep (19) as the paper has it,
     # the mirror-completed difference form; deeper down the two differ by the zero-order part
-    overrides = ("fluid.spacing=0.02", "fluid.relaxation_steps=0")
+    overrides = ("fluid.spacing=0.02", "fluid.relaxation_steps=0", f"kernel.radius={radius}")
     cfg_s = config.load(EXAMPLES / "hydrostatic_tank.toml", [*overrides, "isph.gradient=symmetric"])
     cfg_c = config.load(EXAMPLES / "hydrostatic_tank.toml", [*overrides, "isph.gradient=consistent"])
     sym, con = build_model(cfg_s), build_model(cfg_c)
@@ -110,7 +116,7 @@ def test_consistent_gradient_keeps_the_symmetric_form_under_the_free_surface():
     H = P.x[:, 1].max() + 0.5 * sym.c.l0
     p = 1000.0 * 9.8 * (H - P.x[:, 1])
     a_sym, a_con = pressure_acceleration(sym, p), pressure_acceleration(con, p)
-    top = P.x[:, 1] > H - sym.c.r_e - sym.c.l0  # the surface rows and the rows within r_e under them
+    top = P.x[:, 1] > H - 0.5 * sym.c.l0 - sym.c.r_e  # the surface row and the rows within r_e of it
     assert np.array_equal(a_sym[top], a_con[top])
     assert np.abs(a_sym[~top] - a_con[~top]).max() > 0.0
 

@@ -75,7 +75,12 @@ class Physics:
 @dataclass(frozen=True)
 class Kernel:
     type: str = key("quintic", "smoothing kernel", choices=("quintic", "wendland2", "cubic"))
-    radius: float = key(3.3, "influence radius r_e in units of l0 (the kernel's support)", check=in_range(1.5, 6.0))
+    radius: float = key(
+        3.3,
+        "influence radius r_e in units of l0 (the kernel's support; the paper's 3.3). The quintic's square "
+        "lattice is stable under pressure only for 3.6-3.9 (README, still water)",
+        check=in_range(1.5, 6.0),
+    )
 
 
 @dataclass(frozen=True)
