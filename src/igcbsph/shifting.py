@@ -1,7 +1,8 @@
 """Optional particle shifting (Lind et al. 2012, J. Comput. Phys. 231): keeps the lattice regular.
 
-dr_i = -D grad C_i with D = A h |u_i| dt (Lind's form) or D = D_0 h^2 (a fixed diffusion), grad C_i = sum_j (m_j/rho_j) (1 + R (W_ij/W(l0))^n)
-grad_i W_ij (R = 0.2, n = 4 against the tensile instability), then u and p are corrected to
+dr_i = -D grad C_i with D = A h |u_i| dt (Lind's form) or D = D_0 h^2 (a fixed diffusion),
+grad C_i = sum_j (m_j/rho_j) (1 + R (W_ij/W(l0))^n) grad_i W_ij (R = 0.2, n = 4 against the
+tensile instability), then u is corrected to
 the new position by a first-order Taylor step. At free-surface particles (or the whole band of
 surface particles and their neighbours, as Khayyer, Gotoh and Shimizu 2017) only the component
 along the surface is kept, so the surface does not diffuse outward.
