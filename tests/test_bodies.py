@@ -207,3 +207,24 @@ def test_a_held_body_stays_until_its_release_then_moves():
     bare = (2000.0 - 1000.0) * 9.8 / 2000.0  # buoyancy, no added mass
     drop = x0[1] - body.x[1]
     assert 0.5 * 0.5 * accel * 0.1**2 < drop < 0.5 * bare * 0.1**2
+
+
+def test_coupling_that_does_not_converge_on_kept_responses_solves_them_afresh(monkeypatch):
+    """With no Newton iteration allowed on the kept pressure responses, every step of the
+    coupled solve must fall back to fresh responses, and so follow, to round-off, the run that
+    solves them afresh every step (poisson.preconditioner_reuse = 1). 60 steps of the paper's
+    case at l0 = 0.02, the cylinder entering the water."""
+    import igcbsph.model as model_module
+
+    def trajectory(*overrides):
+        cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", *overrides)
+        body = model.bodies[0]
+        body.v[1] = -1.0  # into the water from the first step
+        for _ in range(60):
+            model.advance(cfg.time.dt)
+        return np.array([*body.x, body.theta, *body.v, body.omega])
+
+    fresh = trajectory("poisson.preconditioner_reuse=1", "poisson.solver=direct")
+    monkeypatch.setattr(model_module, "COUPLING_ITERATIONS", 0)
+    fallback = trajectory("poisson.preconditioner_reuse=10", "poisson.solver=direct")
+    assert np.allclose(fallback, fresh, rtol=1e-9, atol=1e-12), (fallback, fresh)

@@ -320,7 +320,8 @@ class Model:
         change (a flag flipping next to a body changes its added mass at once). In between, the
         kept responses are only the Jacobian of a Newton iteration: z is corrected and the
         pressure solved again until (31)-(32) hold with the reactions of the pressure the
-        fluid actually gets, to COUPLING_TOLERANCE of the largest force.
+        fluid actually gets, to COUPLING_TOLERANCE of the largest force. If that takes more than
+        COUPLING_ITERATIONS, the responses are solved afresh, which makes z exact.
         """
         Bd, c, P = self.boundary, self.c, self.particles
         nz = 3 * len(self.bodies)
@@ -390,10 +391,10 @@ class Model:
                     break
                 z = z - np.linalg.solve(M, residual)
             else:
-                raise RunFailure(
-                    f"fluid-body coupling did not converge in {COUPLING_ITERATIONS} iterations "
-                    f"(residual {np.abs(residual).max() / scale:.2e} of the largest force)"
-                )
+                # the kept responses no longer describe the added mass well enough: solve them
+                # afresh, which makes the system for z exact
+                self.response_age = self.poisson_cfg.preconditioner_reuse
+                return self.solve_body_accelerations(A, B, unknown, p0, b0)
         self.free_body_acceleration(z=z)
         return p
 
