@@ -135,3 +135,116 @@ def test_constant_shifting_acts_in_still_water_where_the_velocity_form_does_not(
         if moves:
             assert np.std(model.particles.rho) < 0.5 * spread0
         assert np.abs(model.particles.u).max() == 0.0  # still water stays at rest
+
+
+FLOOR_STRIP = """
+[case]
+name = "still_strip"
+[fluid]
+spacing = 0.01
+viscosity = 1.0e-6
+[[fluid.region]]
+shape = "rectangle"
+lower = [0.0, 0.0]
+size = [0.16, 0.1]
+[[wall]]
+name = "floor"
+[wall.mesh]
+type = "box"
+lower = [0.0, -0.04]
+size = [0.16, 0.04]
+[domain]
+lower = [0.0, -0.1]
+upper = [0.16, 0.3]
+periodic = [true, false]
+[poisson]
+solver = "direct"
+[time]
+dt = 5.0e-4
+end = 1.0
+[output]
+every = 0.1
+"""
+
+
+def step_growth_rates(path, overrides, settle):
+    """Growth rates ln|mu|/dt of the linearised step about still water, fastest first, with the
+    particle rows (y) of each mode's peak displacement.
+
+    The step (3)-(5) maps (x, u) to (x', u'); its Jacobian is taken by finite differences of the
+    whole step (neighbours, density, free surface, walls, Poisson solve) after `settle` steps
+    from the lattice. A direct solve keeps the solver's tolerance out of the differences.
+    """
+    import copy
+
+    model = build_model(config.load(path, overrides))
+    dt, l0 = 5.0e-4, model.c.l0
+    for _ in range(settle):
+        model.advance(dt)
+    n = model.particles.n
+
+    def state_after_step(m):
+        m.advance(dt)
+        return np.concatenate([m.particles.x.ravel() / l0, m.particles.u.ravel() * dt / l0])
+
+    base = state_after_step(copy.deepcopy(model))
+    eps = 1e-6
+    jacobian = np.empty((4 * n, 4 * n))
+    for d in range(4 * n):
+        m = copy.deepcopy(model)
+        if d < 2 * n:
+            m.particles.x.ravel()[d] += eps * l0
+        else:
+            m.particles.u.ravel()[d - 2 * n] += eps * l0 / dt
+        m.update_neighbours()
+        jacobian[:, d] = (state_after_step(m) - base) / eps
+    mu, vectors = np.linalg.eig(jacobian)
+    rate = np.log(np.maximum(np.abs(mu), 1e-300)) / dt
+    order = np.argsort(-rate)
+    y = model.particles.x[:, 1]
+    peak = [y[np.argmax(np.linalg.norm(vectors[: 2 * n, k].reshape(n, 2), axis=1))] for k in order]
+    return rate[order], np.array(peak), vectors[: 2 * n, order].reshape(n, 2, -1), model.particles.x
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "radius, settle, low, high, where",
+    [
+        # the bulk sliding mode of the zero-order part: sigma ~ sqrt(depth), rows 1-4 and up
+        (3.3, 400, 8.0, 16.0, "bulk"),
+        # gone in the bulk, but the first row zig-zags normal to the floor, driven by gravity
+        (3.75, 400, 7.0, 13.0, "first row"),
+    ],
+)
+def test_still_water_over_a_floor_grows_where_the_support_is_outside_its_window(tmp_path, radius, settle, low, high, where):
+    """The linearised step of still water 0.1 m deep over a periodic floor (l0 = 0.01, 160
+    particles, nu = 1e-6) has a real growing mode at r_e = 3.3 l0 (measured 11.7 /s, rows 2-5;
+    the 0.4 m deep floor grows at 22 /s, as sqrt(depth)) and at 3.75 l0 (measured 9.6 /s, the
+    first row moving up and down in turn, k = pi / l0, at any depth). The bounds hold each rate
+    within about 35 %; a rate this size doubles an error every 0.06-0.07 s."""
+    path = tmp_path / "strip.toml"
+    path.write_text(FLOOR_STRIP)
+    rate, peak, modes, x = step_growth_rates(path, [f"kernel.radius={radius}"], settle)
+    assert low < rate[0] < high, f"fastest growth {rate[0]:.2f} /s"
+    if where == "first row":
+        assert peak[0] < 0.01
+        row = np.flatnonzero(x[:, 1] < 0.01)
+        row = row[np.argsort(x[row, 0])]
+        dy = np.real(modes[row, 1, 0])
+        assert np.all(np.sign(dy[1:]) == -np.sign(dy[:-1])), "first row does not alternate"
+        assert np.abs(np.real(modes[row, 0, 0])).max() < 0.01 * np.abs(dy).max()
+    else:
+        assert peak[0] > 0.01
+
+
+@pytest.mark.slow
+def test_still_water_over_a_floor_is_linearly_quiet_at_3_65(tmp_path):
+    """At r_e = 3.65 l0 neither mode is there: at nu = 1e-3 no mode of the step grows (measured
+    fastest -0.05 /s, a decay); at nu = 1e-6 the fastest is a slow oscillation of the four rows
+    over the floor (measured 1.36 /s at 5.6 rad/s), ten times slower than the modes above."""
+    path = tmp_path / "strip.toml"
+    path.write_text(FLOOR_STRIP)
+    rate, _, _, _ = step_growth_rates(path, ["kernel.radius=3.65", "fluid.viscosity=1e-3"], 1000)
+    assert rate[0] < 0.1, f"fastest growth {rate[0]:.3f} /s at nu = 1e-3"
+    rate, _, _, _ = step_growth_rates(path, ["kernel.radius=3.65"], 1000)
+    assert rate[0] < 2.0, f"fastest growth {rate[0]:.3f} /s at nu = 1e-6"

@@ -78,7 +78,8 @@ class Kernel:
     radius: float = key(
         3.3,
         "influence radius r_e in units of l0 (the kernel's support; the paper's 3.3). The quintic's square "
-        "lattice is stable under pressure only for 3.6-3.9 (README, still water)",
+        "lattice is stable under pressure only for 3.6-3.9, and its first row over a floor only up to "
+        "3.68 (README, still water)",
         check=in_range(1.5, 6.0),
     )
 
