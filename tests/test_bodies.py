@@ -228,3 +228,33 @@ def test_coupling_that_does_not_converge_on_kept_responses_solves_them_afresh(mo
     monkeypatch.setattr(model_module, "COUPLING_ITERATIONS", 0)
     fallback = trajectory("poisson.preconditioner_reuse=10", "poisson.solver=direct")
     assert np.allclose(fallback, fresh, rtol=1e-9, atol=1e-12), (fallback, fresh)
+
+
+def test_paper_case_stays_mirror_symmetric():
+    """The paper's case is mirror-symmetric about x = 0.4 (lattice, tank, disk mesh). Every
+    integration point's ghost mirrors its partner's, and after 100 steps (l0 = 0.02, dt = 1e-3,
+    the cylinder entering the water) the particles mirror each other to round-off (measured
+    1.6e-12 m; when a tie between two equally close faces went to the lower segment index, two
+    points on the disk's diagonals got different ghosts and the asymmetry was 2.8e-4 m by step
+    91, which later turns the cylinder)."""
+    from scipy.spatial import cKDTree
+
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001")
+    B, P = model.boundary, model.particles
+
+    def partners(x):
+        mirrored = np.c_[0.8 - x[:, 0], x[:, 1]]
+        gap, pair = cKDTree(x).query(mirrored)
+        assert gap.max() < 1e-12
+        return pair
+
+    k = partners(B.x)
+    assert np.abs(B.xg[:, 0] - (0.8 - B.xg[k, 0])).max() < 1e-12
+    assert np.abs(B.xg[:, 1] - B.xg[k, 1]).max() < 1e-12
+    i = partners(P.x)
+    for _ in range(100):
+        model.advance(cfg.time.dt)
+    x = model.particles.x
+    asymmetry = np.abs(x[:, 0] - (0.8 - x[i, 0])).max() + np.abs(x[:, 1] - x[i, 1]).max()
+    assert asymmetry < 1e-9, f"{asymmetry:.2e} m"
+    assert abs(model.bodies[0].theta) < 1e-9

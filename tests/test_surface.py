@@ -26,10 +26,19 @@ def assert_matches_numpy(x, seg, s, dw):
     s_all, d_all = closest_numpy(x, seg)
     best = d_all.min(axis=1)
     assert np.allclose(dw, best, rtol=0, atol=1e-14)
-    # On a symmetry line several segments tie: s must be the closest point of one of them.
-    tie = d_all <= best[:, None] + 1e-12
-    gap = np.where(tie, np.hypot(*(s_all - s[:, None]).transpose(2, 0, 1)), np.inf)
-    assert np.all(gap.min(axis=1) < 1e-12)
+    # On a symmetry line several segments tie: s lies at that distance along the mean direction
+    # to their distinct closest points, or is one of them where the directions cancel.
+    for i in range(len(x)):
+        tied = s_all[i][d_all[i] <= best[i] * (1 + 1e-9) + 1e-15]
+        tied = np.unique(np.round(tied, 12), axis=0)
+        if len(tied) == 1 or best[i] == 0.0:
+            assert np.hypot(*(tied - s[i]).T).min() < 1e-12
+            continue
+        m = np.sum((tied - x[i]) / best[i], axis=0)
+        if np.hypot(*m) < 1e-6:
+            assert np.hypot(*(tied - s[i]).T).min() < 1e-12
+        else:
+            assert np.allclose(s[i], x[i] + best[i] * m / np.hypot(*m), rtol=0, atol=1e-12)
 
 
 def test_flat_wall_ghost_is_the_mirror_image():
@@ -126,3 +135,33 @@ def test_normals_are_unit_and_point_into_the_wall():
 def test_no_segments_is_an_error():
     with pytest.raises(ValueError):
         closest_points(np.zeros((1, 2)), np.zeros((0, 2, 2)), 0.1)
+
+
+@pytest.mark.parametrize("fast", [0.1, 0.0])
+def test_a_point_equally_close_to_two_faces_looks_between_them_whatever_their_order(fast):
+    """On a tank's corner diagonal and on a disk's polygon diagonal two faces tie. The answer
+    must not depend on which segment comes first (a mirror-symmetric case would otherwise get
+    a different ghost on each side): n bisects the two faces and d is the distance to them."""
+    wall = tank((0.0, 0.0), (1.0, 0.5), 0.1, 0.02)
+    seg = segments(wall)
+    x = np.array([[-0.03, 0.2], [1.03, 0.2]])  # mid-thickness of both side walls: opposite faces
+    on_corner = np.array([[-0.05, -0.05], [1.05, -0.05]])  # 0.05 from two faces, 0.071 from the corner
+    body = disk((0.4, 0.55), 0.05, 0.01)
+    c = np.array([0.4, 0.55])
+    ip = integration_points(body.points, body.cells, "quad", 1).x
+    rel = ip - c
+    diagonal = ip[np.abs(np.abs(rel[:, 0]) - np.abs(rel[:, 1])) < 1e-12]
+    assert len(diagonal) >= 4
+    for pts, segs in ((on_corner, seg), (diagonal, segments(body))):
+        forward = closest_points(pts, segs, fast)
+        backward = closest_points(pts, segs[::-1].copy(), fast)
+        for f, b in zip(forward, backward):
+            assert np.allclose(f, b, rtol=0, atol=1e-14)
+    s, n, dw = closest_points(on_corner, seg, fast)
+    assert np.allclose(dw, 0.05, atol=1e-14)
+    assert np.allclose(np.abs(n), np.sqrt(0.5), atol=1e-14)
+    s, n, dw = closest_points(diagonal, segments(body), fast)
+    assert np.allclose(np.abs(n[:, 0]), np.abs(n[:, 1]), atol=1e-13)  # along the diagonal
+    # midway between two opposite faces the directions cancel: one face is taken, at its distance
+    s, n, dw = closest_points(x, seg, fast)
+    assert np.allclose(dw, 0.03, atol=1e-14) and np.allclose(np.abs(n[:, 0]), 1, atol=1e-14)

@@ -84,13 +84,56 @@ def _finish(i, px, py, sx, sy, d2, j, seg, s, n, dw):
         n[i, 0], n[i, 1] = -ey / le, ex / le
 
 
+TIE = 1e-9  # relative difference in squared distance under which two faces are equally close
+
+
+@numba.njit(cache=True)
+def _tied(sx, sy, best, d2, pts, count):
+    """Keep (sx, sy) among the distinct closest points if it ties with the best distance."""
+    if d2 > best * (1.0 + TIE):
+        return count
+    for q in range(count):
+        if abs(pts[q, 0] - sx) + abs(pts[q, 1] - sy) <= 1e-12 * (abs(sx) + abs(sy) + 1.0):
+            return count
+    if count < pts.shape[0]:
+        pts[count, 0], pts[count, 1] = sx, sy
+        count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def _tie_point(px, py, best, pts, count):
+    """The closest point for a tie: at the distance found, along the mean of the directions to
+    the tied points. Where those cancel (midway between two opposite faces) the first is kept."""
+    d = np.sqrt(best)
+    if count < 2 or d == 0.0:
+        return pts[0, 0], pts[0, 1]
+    nx, ny = 0.0, 0.0
+    for q in range(count):
+        nx += (pts[q, 0] - px) / d
+        ny += (pts[q, 1] - py) / d
+    norm = np.sqrt(nx * nx + ny * ny)
+    if norm < 1e-6:
+        return pts[0, 0], pts[0, 1]
+    return px + d * nx / norm, py + d * ny / norm
+
+
 @numba.njit(cache=True)
 def _brute_one(px, py, seg):
-    best, bj, bx, by = np.inf, -1, 0.0, 0.0
+    """Closest point over all segments. A point equally close to two faces (a tank's corner
+    diagonal, the medial axis of a disk's polygon) looks along the mean of the directions to
+    them, so the answer does not depend on the segments' order and a mirror-symmetric geometry
+    keeps mirror-symmetric normals and ghosts."""
+    best, bj = np.inf, -1
     for j in range(seg.shape[0]):
         sx, sy, d2 = _to_segment(px, py, seg, j)
-        if d2 < best:  # strict: ties go to the lowest segment index, as in the binned path
-            best, bj, bx, by = d2, j, sx, sy
+        if d2 < best:
+            best, bj = d2, j
+    pts, count = np.empty((8, 2)), 0
+    for j in range(seg.shape[0]):
+        sx, sy, d2 = _to_segment(px, py, seg, j)
+        count = _tied(sx, sy, best, d2, pts, count)
+    bx, by = _tie_point(px, py, best, pts, count)
     return bx, by, best, bj
 
 
@@ -150,19 +193,31 @@ def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items):
         px, py = x[i, 0], x[i, 1]
         cx = int(np.floor((px - ox) / h))
         cy = int(np.floor((py - oy) / h))
-        best, bj, bx, by = np.inf, -1, 0.0, 0.0
-        for gx in range(max(cx - 1, 0), min(cx + 1, nbx - 1) + 1):
-            for gy in range(max(cy - 1, 0), min(cy + 1, nby - 1) + 1):
+        best, bj = np.inf, -1
+        gx0, gx1 = max(cx - 1, 0), min(cx + 1, nbx - 1)
+        gy0, gy1 = max(cy - 1, 0), min(cy + 1, nby - 1)
+        for gx in range(gx0, gx1 + 1):
+            for gy in range(gy0, gy1 + 1):
                 b = gx * nby + gy
                 for p in range(start[b], start[b + 1]):
                     j = items[p]
                     sx, sy, d2 = _to_segment(px, py, seg, j)
                     if d2 < best or (d2 == best and j < bj):
-                        best, bj, bx, by = d2, j, sx, sy
+                        best, bj = d2, j
         # A segment within h of the point touches one of the 3x3 bins, so a hit within h is
         # the global minimum; otherwise nothing is that close and only brute force is sure.
         if bj < 0 or best > h * h:
             bx, by, best, bj = _brute_one(px, py, seg)
+        else:
+            # ties as in _brute_one, over distinct points (a segment may sit in several bins)
+            pts, count = np.empty((8, 2)), 0
+            for gx in range(gx0, gx1 + 1):
+                for gy in range(gy0, gy1 + 1):
+                    b = gx * nby + gy
+                    for p in range(start[b], start[b + 1]):
+                        sx, sy, d2 = _to_segment(px, py, seg, items[p])
+                        count = _tied(sx, sy, best, d2, pts, count)
+            bx, by = _tie_point(px, py, best, pts, count)
         _finish(i, px, py, bx, by, best, bj, seg, s, n, dw)
     return s, n, dw
 
