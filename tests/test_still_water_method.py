@@ -7,7 +7,9 @@ the pair function W. A negative eigenvalue lambda of D grows at sigma = sqrt(2 p
 (lambda in units of l0^-4 V^-1). The tests below check the sign of that eigenvalue on the square
 start lattice and on a hexagonal one, that 'consistent' takes the zero-order part out where
 the kernel is complete and leaves the free surface's rows on the symmetric form, and that the
-constant shifting form acts in still water, where Lind's velocity form does nothing.
+constant shifting form acts in still water, where Lind's velocity form does nothing. The last
+ones linearise the whole step about still water over a floor and read its growth rates: the
+window in r_e where neither the sliding mode nor the first row's gravity mode grows.
 """
 
 import numpy as np
