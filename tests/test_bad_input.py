@@ -111,6 +111,10 @@ BAD = {  # name: (case text, words the message holds)
     "held body with a velocity": (TANK.replace("density = 500.0", "density = 500.0\nrelease = 0.5\nvelocity = [0.0, -1.0]"),
                                   ["body[0]", "starts at rest"]),
     "malformed TOML": (TANK.replace("[case]", "[case"), ["malformed TOML"]),
+    "periodic box narrower than the kernel": (
+        TANK.replace("upper = [2.0, 2.0]", "upper = [2.0, 2.0]\nperiodic = [true, false]").replace("spacing = 0.05", "spacing = 0.5"),
+        ["domain: periodic in x over 3 m, shorter than 2 r_e = 3.3 m"],
+    ),
 }
 
 

@@ -30,6 +30,7 @@ def build_model(cfg, relaxation=True) -> Model:
     """
     check_regions_in_tanks(cfg)
     c = constants_from(cfg)
+    check_periodic_lengths(cfg, c.r_e)
     particles = from_regions(cfg.fluid.region, cfg.fluid.spacing, cfg.fluid.density)
     check_inside_domain(particles.x, cfg, "at set-up")
     wall_parts = walls_from_config(cfg, c.l0, c.r_e)
@@ -62,6 +63,18 @@ def build_model(cfg, relaxation=True) -> Model:
         relax(model, frozen, cfg.fluid.relaxation_steps)
     model.removed_at_setup = removed
     return model
+
+
+def check_periodic_lengths(cfg, r_e):
+    """A periodic length under 2 r_e would put a neighbour and its own image both in reach,
+    and the search keeps one image only: the kernel sums would be short."""
+    for axis, name in enumerate("xy"):
+        length = cfg.domain.upper[axis] - cfg.domain.lower[axis]
+        if cfg.domain.periodic[axis] and length < 2.0 * r_e:
+            raise CaseError(
+                f"domain: periodic in {name} over {length:g} m, shorter than 2 r_e = {2.0 * r_e:g} m "
+                "(a neighbour and its periodic image would both be in reach)"
+            )
 
 
 def check_inside_domain(x, cfg, when):
