@@ -258,3 +258,36 @@ def test_paper_case_stays_mirror_symmetric():
     asymmetry = np.abs(x[:, 0] - (0.8 - x[i, 0])).max() + np.abs(x[:, 1] - x[i, 1]).max()
     assert asymmetry < 1e-9, f"{asymmetry:.2e} m"
     assert abs(model.bodies[0].theta) < 1e-9
+
+
+def test_a_drop_on_a_wall_takes_zero_pressure():
+    """Four particles lying 0.25 l0 over the floor (a drop, 3 fluid neighbours or fewer, against
+    36 in a full lattice) are surface particles and take p = 0 under the mirror condition too;
+    with isph.surface_neighbours = 0 (the paper) their rows are solved and give them p > 0."""
+    for fraction, zero in (("0.25", True), ("0", False)):
+        cfg, model = example_model(
+            "hydrostatic_tank.toml", "fluid.spacing=0.01", "fluid.region.0.lower=[0.23, 0.0]",
+            "fluid.region.0.size=[0.04, 0.01]", f"isph.surface_neighbours={fraction}",
+        )
+        model.particles.x[:, 1] = 0.0025
+        model.update_neighbours()
+        model.advance(cfg.time.dt)
+        assert model.particles.surface.all()
+        assert np.all(model.particles.p == 0.0) == zero, model.particles.p
+
+
+@pytest.mark.slow
+def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder():
+    """The paper's case at nu = 1e-6, coarse (l0 = 0.02, dt = 1e-3), to 1.3 s. As the cylinder
+    rises, a few particles left on its top are pressed onto it; the walls' part (18) took their
+    density above beta, their rows of (4) were nearly all wall part, the pressures swung by
+    1e5 Pa from step to step and the run blew up at 1.14 s (12 m/s). With such particles at
+    p = 0 the fastest particle stays below 0.6 m/s (measured 0.53 m/s; sqrt(g H) = 2.2 m/s)."""
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", "fluid.viscosity=1e-6")
+    fastest, sparse = 0.0, 0
+    while model.time < 1.3 - 1e-9:
+        model.advance(cfg.time.dt)
+        fastest = max(fastest, float(np.linalg.norm(model.particles.u, axis=1).max()))
+        sparse = max(sparse, int(model.sparse.sum()))
+    assert sparse > 0
+    assert fastest < 0.6, f"{fastest:.2f} m/s"

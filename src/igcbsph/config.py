@@ -88,6 +88,13 @@ class Kernel:
 class ISPH:
     alpha: float = key(5.0e-3, "stabilization parameter of the density term in (4)", check=in_range(0.0, 1.0))
     beta: float = key(0.95, "free-surface threshold: rho < beta rho0 marks a surface particle (p = 0)", check=in_range(0.0, 1.0))
+    surface_neighbours: float = key(
+        0.25,
+        "a particle with fewer fluid neighbours than this fraction of a full lattice's is a surface "
+        "particle too, whatever its density with the walls' part (18): a film or a drop on a wall "
+        "(0: off, the paper; no effect where beta = 0)",
+        check=in_range(0.0, 1.0),
+    )
     alpha_surface: str = key(
         "compression",
         "density term at surface particles and their neighbours: 'full' (the paper) or 'compression' "

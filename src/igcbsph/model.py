@@ -39,6 +39,7 @@ class Constants:
     consistent_gradient: bool = False  # take the zero-order part out of (19) where the kernel is complete
     shifting_diffusion: float = 0.0  # D of the constant form dr = -D h^2 grad C; 0: Lind's velocity form
     shifting_band: bool = False  # tangential-only shifting at surface particles and their neighbours
+    surface_neighbours: float = 0.0  # fewer fluid neighbours than this: a surface particle (0: off)
 
     @property
     def w0(self):
@@ -56,6 +57,15 @@ def lattice_sum(l0, rho0, r_e, h, kernel, what="w"):
     if what == "w":
         return rho0 * l0 * l0 * sum(w(float(q), h, kernel) for q in r)
     return -rho0 * l0 * l0 * sum(dwdr(float(q), h, kernel) / q for q in r if q > 0)
+
+
+def lattice_neighbours(r_e):
+    """Neighbours within r_e (in units of l0) of a particle of an infinite square lattice."""
+    n = int(np.ceil(r_e))
+    g = np.arange(-n, n + 1)
+    X, Y = np.meshgrid(g, g)
+    r = np.hypot(X, Y)
+    return int(np.sum((r > 0) & (r < r_e)))
 
 
 def constants_from(cfg) -> Constants:
@@ -81,6 +91,7 @@ def constants_from(cfg) -> Constants:
         consistent_gradient=cfg.isph.gradient == "consistent",
         shifting_diffusion=cfg.shifting.diffusion if cfg.shifting.form == "constant" else 0.0,
         shifting_band=cfg.shifting.near_surface == "band",
+        surface_neighbours=cfg.isph.surface_neighbours * lattice_neighbours(cfg.kernel.radius) if cfg.isph.beta > 0 else 0.0,
     )
 
 
@@ -164,6 +175,11 @@ class Model:
                 self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta)
                 self.supported = np.diff(g.start) > 0
             P.surface = P.rho < c.beta * c.rho0
+            # a film or a drop on a wall: the walls' part (18) can lift its density above beta,
+            # and with a handful of fluid neighbours its row of (4) is nearly all wall part, so
+            # it takes p = 0 (a surface particle under either surface condition)
+            self.sparse = np.diff(q.start) < c.surface_neighbours
+            P.surface |= self.sparse
 
     def wall_velocity(self, u, condition=True):
         """u at the integration points from the ghosts: (27)-(30) if condition, else a copy of u_g."""
@@ -229,7 +245,7 @@ class Model:
         """
         P, q, c, Bd = self.particles, self.pairs, self.c, self.boundary
         mirror = c.surface_mirror and P.surface.any()
-        unknown = np.ones(P.n, dtype=np.bool_) if mirror else ~P.surface
+        unknown = ~self.sparse if mirror else ~P.surface
         pinned = not P.surface.any()
         coupled = self.implicit_bodies and self.bodies
         with self._phase("poisson_assembly"):
