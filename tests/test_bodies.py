@@ -282,7 +282,8 @@ def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder():
     rises, a few particles left on its top are pressed onto it; the walls' part (18) took their
     density above beta, their rows of (4) were nearly all wall part, the pressures swung by
     1e5 Pa from step to step and the run blew up at 1.14 s (12 m/s). With such particles at
-    p = 0 the fastest particle stays below 0.6 m/s (measured 0.53 m/s; sqrt(g H) = 2.2 m/s)."""
+    p = 0 the fastest particle stays below 0.6 m/s (sampled every 50 steps: at most 0.53 m/s;
+    sqrt(g H) = 2.2 m/s)."""
     cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", "fluid.viscosity=1e-6")
     fastest, sparse = 0.0, 0
     while model.time < 1.3 - 1e-9:
