@@ -133,6 +133,7 @@ def released(density, end, *sets, l0=0.01, dt=0.001):
     return model, inside, moved, turned
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("density, direction", [(1200.0, -1.0), (500.0, 1.0)])
 def test_heavy_body_sinks_and_light_body_rises(density, direction):
     """From rest, fully submerged, for 0.25 s: the start-up acceleration of a cylinder is
@@ -148,6 +149,7 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
     assert inside == 0
 
 
+@pytest.mark.slow
 def test_neutrally_buoyant_cylinder_stays():
     """The example as it is (l0 = 0.005, R = 10 l0, dt = 5e-4): released at rest after its 0.5 s
     hold, the neutral cylinder moves less than 0.1 l0 and turns less than 0.1 degree at any step
@@ -175,6 +177,7 @@ def paper_case():
     return dict(model=model, y=np.array(y), inside=inside, n0=n0, mass0=mass0)
 
 
+@pytest.mark.slow
 def test_paper_case_sinks_then_turns_back(paper_case):
     """The cylinder falls in deeper than its radius, is stopped by buoyancy and starts back up;
     the particle count and the body's mass do not change."""
@@ -185,6 +188,7 @@ def test_paper_case_sinks_then_turns_back(paper_case):
     assert paper_case["model"].particles.n == paper_case["n0"] and body.mass == paper_case["mass0"]
 
 
+@pytest.mark.slow
 def test_paper_case_keeps_the_fluid_out_of_the_cylinder(paper_case):
     """No fluid particle inside the cylinder or the tank at any step (checked every 10 steps)."""
     assert paper_case["inside"] == 0

@@ -41,17 +41,20 @@ def still_water(request):
     return run(request.param)
 
 
+@pytest.mark.slow
 def test_pressure_is_hydrostatic(still_water):
     assert still_water["error"] <= 0.02
     assert still_water["near"] <= 0.05
 
 
+@pytest.mark.slow
 def test_walls_carry_the_weight(still_water):
     # the fluid pushes the walls down: fy of the walls is minus the weight of the water
     rel = np.abs(-still_water["force"] / still_water["weight"] - 1.0)
     assert rel.max() <= 0.01
 
 
+@pytest.mark.slow
 def test_water_comes_to_rest_and_stays_out_of_the_walls(still_water):
     assert still_water["speed"] < 0.01 * np.sqrt(G * H)
     assert still_water["inside"] == 0

@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 from helpers import example_model
 
 
+@pytest.mark.slow
 def test_taylor_green_decay_rate():
     """Max speed decays as exp(-8 pi^2 t / Re), rate 0.7896 1/s at Re = 100, within 3 %.
 

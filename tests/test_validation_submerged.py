@@ -5,12 +5,14 @@ after the start-up wave has died down.
 """
 
 import numpy as np
+import pytest
 
 from helpers import example_model, particles_inside_parts
 
 RHO, G, R = 1000.0, 9.8, 0.05
 
 
+@pytest.mark.slow
 def test_buoyancy_of_a_fixed_submerged_cylinder():
     cfg, model = example_model("submerged_cylinder.toml", "fluid.spacing=0.01", "time.dt=0.001", "time.end=1.5")
     forces, inside = [], 0

@@ -111,16 +111,19 @@ def channel(request):
     return {l0: channel_errors(request.param, l0, dt) for l0, dt in CHANNEL_RUNS}
 
 
+@pytest.mark.slow
 def test_channel_startup_profiles_within_2_percent(channel):
     fine = channel[CHANNEL_RUNS[-1][0]]
     assert max(fine["startup"]) <= STARTUP_TOL, f"start-up errors {fine['startup']} (tolerance {STARTUP_TOL})"
 
 
+@pytest.mark.slow
 def test_channel_steady_profile_within_1_percent(channel):
     fine = channel[CHANNEL_RUNS[-1][0]]
     assert fine["steady"] <= STEADY_TOL, f"steady error {fine['steady']:.4f} (tolerance {STEADY_TOL})"
 
 
+@pytest.mark.slow
 def test_channel_error_shrinks_when_l0_is_halved(channel):
     # at each start-up time; not at steady state, where Couette's linear profile is exact to
     # the transient left at nu t / L^2 = 0.8 (2.4e-4) at both resolutions
@@ -147,6 +150,7 @@ def shepard(model, points, component):
     return out
 
 
+@pytest.mark.slow
 def test_cavity_centreline_velocities_match_ghia():
     cfg, model = example("lid_driven_cavity.toml", f"fluid.spacing={CAVITY_L0}", f"time.dt={CAVITY_DT}",
                          f"time.end={CAVITY_AVERAGE[1]}")
@@ -197,17 +201,20 @@ def dam():
     return {l0: dam_break(l0, dt) for l0, dt in DAM_RUNS}
 
 
+@pytest.mark.slow
 def test_dam_break_front_matches_martin_moyce_and_converges(dam):
     coarse, fine = (dam[l0] for l0, _ in DAM_RUNS)
     assert fine["error"] <= DAM_TOL, f"front errors {fine['rel']} at a/40 (tolerance {DAM_TOL})"
     assert fine["error"] < coarse["error"], f"front error {coarse['error']:.3f} at a/20, {fine['error']:.3f} at a/40"
 
 
+@pytest.mark.slow
 def test_dam_break_water_stays_out_of_the_walls(dam):
     for l0, _ in DAM_RUNS:
         assert dam[l0]["in_wall"] == 0, f"l0 = {l0}: {dam[l0]['in_wall']} particles inside the tank wall"
 
 
+@pytest.mark.slow
 def test_dam_break_surge_is_not_pressed_into_the_floor(dam):
     """The largest summation density of the run stays within 15 % of rho0 (measured 1.12 at a/20,
     1.09 at a/40). With the paper's Neumann condition (25) the toe of the surge is pressed to the
