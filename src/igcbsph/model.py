@@ -46,26 +46,22 @@ class Constants:
         return float(w(0.0, self.h, self.kernel))
 
 
-def lattice_sum(l0, rho0, r_e, h, kernel, what="w"):
-    """sum_j m_j W_ij (what='w', the density (13)) or -sum_j m_j W'_ij/r_ij (what='f') over an
-    infinite square lattice of spacing l0 around a particle."""
+def lattice_distances(l0, r_e):
+    """Distances r < r_e from a particle to the points of an infinite square lattice (itself: 0)."""
     n = int(np.ceil(r_e / l0))
     g = np.arange(-n, n + 1) * l0
     X, Y = np.meshgrid(g, g)
     r = np.hypot(X, Y).ravel()
-    r = r[r < r_e]
+    return r[r < r_e]
+
+
+def lattice_sum(l0, rho0, r_e, h, kernel, what="w"):
+    """sum_j m_j W_ij (what='w', the density (13)) or -sum_j m_j W'_ij/r_ij (what='f') over an
+    infinite square lattice of spacing l0 around a particle."""
+    r = lattice_distances(l0, r_e)
     if what == "w":
         return rho0 * l0 * l0 * sum(w(float(q), h, kernel) for q in r)
     return -rho0 * l0 * l0 * sum(dwdr(float(q), h, kernel) / q for q in r if q > 0)
-
-
-def lattice_neighbours(r_e):
-    """Neighbours within r_e (in units of l0) of a particle of an infinite square lattice."""
-    n = int(np.ceil(r_e))
-    g = np.arange(-n, n + 1)
-    X, Y = np.meshgrid(g, g)
-    r = np.hypot(X, Y)
-    return int(np.sum((r > 0) & (r < r_e)))
 
 
 def constants_from(cfg) -> Constants:
@@ -91,7 +87,7 @@ def constants_from(cfg) -> Constants:
         consistent_gradient=cfg.isph.gradient == "consistent",
         shifting_diffusion=cfg.shifting.diffusion if cfg.shifting.form == "constant" else 0.0,
         shifting_band=cfg.shifting.near_surface == "band",
-        surface_neighbours=cfg.isph.surface_neighbours * lattice_neighbours(cfg.kernel.radius) if cfg.isph.beta > 0 else 0.0,
+        surface_neighbours=cfg.isph.surface_neighbours * (len(lattice_distances(1.0, cfg.kernel.radius)) - 1) if cfg.isph.beta > 0 else 0.0,
     )
 
 
