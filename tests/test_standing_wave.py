@@ -53,7 +53,7 @@ def test_the_wall_fit_does_not_extrapolate_a_film():
     between is a blend of the two."""
     from igcbsph.ghosts import MLS, interpolation
     from igcbsph.kernels import KERNEL_IDS, smoothing_length
-    from igcbsph.model import WALL_FIT_CENTRE, WALL_FIT_GAIN
+    from igcbsph.model import WALL_FIT_CENTRE, FIT_GAIN
     from igcbsph.neighbours import Box, find_pairs
 
     l0, r_e = 0.01, 0.0365
@@ -73,13 +73,13 @@ def test_the_wall_fit_does_not_extrapolate_a_film():
         G, _ = interpolation(q, len(x), vol, full, MLS, 0.95, at=at, gain=gain)
         return G.toarray()[0]
 
-    mls, guarded = rows(lattice, (np.inf, np.inf)), rows(lattice, WALL_FIT_GAIN)
+    mls, guarded = rows(lattice, (np.inf, np.inf)), rows(lattice, FIT_GAIN)
     assert abs(np.abs(mls).sum() - 1.57) < 0.01 and np.array_equal(mls, guarded)
-    mls, guarded = rows(row, (np.inf, np.inf)), rows(row, WALL_FIT_GAIN)
+    mls, guarded = rows(row, (np.inf, np.inf)), rows(row, FIT_GAIN)
     assert abs(np.abs(mls).sum() - 16.8) < 0.1
     assert np.isclose(guarded.sum(), 1.0) and (guarded >= 0.0).all()  # the Shepard row
     # in between: the row whose MLS gain sits halfway is half MLS, half Shepard
-    lo, hi = WALL_FIT_GAIN
+    lo, hi = FIT_GAIN
     half = rows(row, (lo, 2.0 * np.abs(mls).sum() - lo))
     assert np.allclose(half, 0.5 * mls + 0.5 * guarded)
 

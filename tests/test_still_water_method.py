@@ -287,3 +287,53 @@ def test_floor_corner_mode_of_a_small_tank(tmp_path, overrides, corner):
         assert 2.0 < rate[0] < 5.0 and at_corner, f"fastest {rate[0]:.2f} /s at {x[peak]}"
     else:
         assert rate[0] < 1.0, f"fastest {rate[0]:.2f} /s at {x[peak]}"
+
+
+# the standing wave's method (r_e = 3.65 l0, the projection condition read at the wall) with
+# linear ghosts wherever their fit is well posed
+STILL_WATER_METHOD = [
+    "kernel.radius=3.65", "igcb.neumann=projection", "igcb.projection_velocity=wall", "igcb.ghost=mls",
+]
+
+
+def still_tank(end, *overrides):
+    """The hydrostatic example at l0 = 0.01 and its dt = 5e-4, nu = 1e-6: per 0.05 s from 2 s on,
+    the fastest and rms speeds over sqrt(g H), the kinetic energy, the mean pressure error over
+    rho g H and the free surface's largest move in l0."""
+    from helpers import example_model
+
+    cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.01", "fluid.viscosity=1e-6", *overrides)
+    dt, l0, H = cfg.time.dt, 0.01, 0.3
+    U = np.sqrt(9.8 * H)
+    top = model.particles.x[:, 1] > H - l0  # the surface row at the start
+    y0 = model.particles.x[top, 1].copy()
+    rows = []
+    while model.time < end - 1e-9:
+        model.advance(dt)
+        P = model.particles
+        if model.time >= 2.0 - 1e-9 and model.step % 100 == 0:
+            speed = np.linalg.norm(P.u, axis=1)
+            err = np.abs(P.p - 1000.0 * 9.8 * (H - P.x[:, 1])).mean() / (1000.0 * 9.8 * H)
+            rows.append((model.time, speed.max() / U, np.sqrt(np.mean(speed**2)) / U,
+                         0.5 * float(P.m @ speed**2), err, np.abs(P.x[top, 1] - y0).max() / l0))
+    return np.array(rows)
+
+
+@pytest.mark.slow
+def test_still_water_at_water_viscosity_stays_still_with_linear_ghosts():
+    """Still water at nu = 1e-6 in the hydrostatic example's tank (l0 = 0.01 instead of 0.005, to
+    6 s instead of 20, for time) on the still-water method, against the bounds set for the
+    example: from 2 s on the fastest particle at most 0.005 sqrt(g H) and the rms speed at most
+    0.001 sqrt(g H), the mean pressure error at most 0.5 % of rho g H, the surface within 0.5 l0
+    of its start. Measured: fastest 5-7e-4 sqrt(g H) and rms 1.1-1.2e-4 sqrt(g H), so the
+    regression bound on the fastest is 1.5e-3. With the default 'hybrid' ghosts (Shepard under
+    the surface, where the kernel sum is below beta) the contact lines stir: the fastest
+    particle reaches 4.5-5.4e-3 sqrt(g H) by 6 s (7e-3 by 20 s)."""
+    r = still_tank(6.0, *STILL_WATER_METHOD)
+    t, fastest, rms, ke, err, surface = r.T
+    print(f"fastest {fastest.max():.2e} rms {rms.max():.2e} KE 2-4 {ke[t <= 4.0].mean():.2e} 5-6 {ke[t >= 5.0].mean():.2e}"
+          f" error {err.mean():.2e} surface {surface.max():.2f}")
+    assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
+    assert fastest.max() <= 1.5e-3, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
+    assert err.mean() <= 0.005, f"pressure error {err.mean():.2e} of rho g H"
+    assert surface.max() <= 0.5, f"surface moved {surface.max():.2f} l0"

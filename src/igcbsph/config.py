@@ -297,8 +297,10 @@ class Coupling:
 class IGCB:
     ghost: str = key(
         "hybrid",
-        "ghost-point interpolation (23)-(24): 'shepard' (the paper), 'mls' (linear), or 'hybrid' "
-        "(MLS where the ghost's full kernel sum is at least beta, Shepard elsewhere)",
+        "ghost-point interpolation (23)-(24): 'shepard' (the paper), 'mls' (linear wherever the fit is "
+        "well posed: a row whose weights' magnitudes sum past 3 is blended toward Shepard, and is "
+        "Shepard from 6), or 'hybrid' (MLS where the ghost's full kernel sum is at least beta, "
+        "Shepard elsewhere)",
         choices=("hybrid", "shepard", "mls"),
     )
     divergence_velocity: str = key(

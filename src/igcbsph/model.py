@@ -92,10 +92,11 @@ def constants_from(cfg) -> Constants:
 
 
 WALL_FIT_CENTRE = 0.75  # in l0: where u* is fitted for its value at the wall (projection condition)
-# a fit from one row of particles (a film on a body's top) is ill-posed across the row, and its value
-# at the wall carries the row's noise many times over: from this sum of |weights| on it is blended
-# toward the Shepard value at its centre, which it is from the second figure on (tests)
-WALL_FIT_GAIN = (3.0, 6.0)
+# a linear fit from one row of particles (a film on a body's top) is ill-posed across the row, and
+# its value off the row carries the row's noise many times over: from this sum of |weights| on, an
+# MLS row (the wall fit's, and the ghosts' with igcb.ghost = 'mls') is blended toward the Shepard
+# value, which it is from the second figure on (tests)
+FIT_GAIN = (3.0, 6.0)
 WETTED = 0.15  # the fit centre's kernel sum of fluid volumes from which the projection applies there
 COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with kept responses
 COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
@@ -175,7 +176,9 @@ class Model:
                 kernel_sum = wop.volume_sum(g.start, g.j, g.w, vol) + wop.volume_sum(
                     self.gwpairs.start, self.gwpairs.j, self.gwpairs.w, B.w
                 )
-                self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta)
+                # MLS rows are guarded against an ill-posed fit, as the wall fit's below
+                gain = FIT_GAIN if self.ghost_mode == ghosts.MLS else (np.inf, np.inf)
+                self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta, gain=gain)
                 self.supported = np.diff(g.start) > 0
                 if self.projection_at is not None and self.wall_fit:
                     # the projection condition needs u* at the wall, not at the ghost: u*_g . n
@@ -191,7 +194,7 @@ class Model:
                     cw = find_pairs(centre, B.x, c.r_e, c.h, c.kernel, c.box)
                     water = wop.volume_sum(cq.start, cq.j, cq.w, vol)
                     centre_sum = water + wop.volume_sum(cw.start, cw.j, cw.w, B.w)
-                    self.G_wall, _ = ghosts.interpolation(cq, P.n, vol, centre_sum, self.ghost_mode, c.beta, at=B.s - centre, gain=WALL_FIT_GAIN)
+                    self.G_wall, _ = ghosts.interpolation(cq, P.n, vol, centre_sum, self.ghost_mode, c.beta, at=B.s - centre, gain=FIT_GAIN)
                     # a point with only a film or a drop by it is not wetted: the projection there
                     # would hold on the wall fluid that leaves it (a cylinder rising out of the
                     # water), so it takes (25)
