@@ -325,14 +325,13 @@ def test_still_water_at_water_viscosity_stays_still_with_linear_ghosts():
     6 s instead of 20, for time) on the still-water method, against the bounds set for the
     example: from 2 s on the fastest particle at most 0.005 sqrt(g H) and the rms speed at most
     0.001 sqrt(g H), the mean pressure error at most 0.5 % of rho g H, the surface within 0.5 l0
-    of its start. Measured: fastest 5-7e-4 sqrt(g H) and rms 1.1-1.2e-4 sqrt(g H), so the
-    regression bound on the fastest is 1.5e-3. With the default 'hybrid' ghosts (Shepard under
-    the surface, where the kernel sum is below beta) the contact lines stir: the fastest
-    particle reaches 4.5-5.4e-3 sqrt(g H) by 6 s (7e-3 by 20 s)."""
+    of its start. Measured: fastest 8.3e-4 sqrt(g H), rms 1.4e-4 sqrt(g H), pressure error
+    0.04 %, surface 0.19 l0, kinetic energy 2.9e-6 J/m over 2-4 s and 2.6e-6 over 5-6 s; the
+    regression bound on the fastest is 1.5e-3 (1.8 times the measured). With the default
+    'hybrid' ghosts (Shepard under the surface, where the kernel sum is below beta) the contact
+    lines stir: the fastest particle reaches 4.5e-3 sqrt(g H) by 3.5 s (7.2e-3 at 20 s)."""
     r = still_tank(6.0, *STILL_WATER_METHOD)
     t, fastest, rms, ke, err, surface = r.T
-    print(f"fastest {fastest.max():.2e} rms {rms.max():.2e} KE 2-4 {ke[t <= 4.0].mean():.2e} 5-6 {ke[t >= 5.0].mean():.2e}"
-          f" error {err.mean():.2e} surface {surface.max():.2f}")
     assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
     assert fastest.max() <= 1.5e-3, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
     assert err.mean() <= 0.005, f"pressure error {err.mean():.2e} of rho g H"
