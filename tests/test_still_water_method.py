@@ -290,9 +290,10 @@ def test_floor_corner_mode_of_a_small_tank(tmp_path, overrides, corner):
 
 
 # the standing wave's method (r_e = 3.65 l0, the projection condition read at the wall) with
-# linear ghosts wherever their fit is well posed
+# linear ghosts wherever their fit is well posed, and ten times the paper's density term
 STILL_WATER_METHOD = [
     "kernel.radius=3.65", "igcb.neumann=projection", "igcb.projection_velocity=wall", "igcb.ghost=mls",
+    "isph.alpha=0.05",
 ]
 
 
@@ -325,9 +326,9 @@ def test_still_water_at_water_viscosity_stays_still_with_linear_ghosts():
     6 s instead of 20, for time) on the still-water method, against the bounds set for the
     example: from 2 s on the fastest particle at most 0.005 sqrt(g H) and the rms speed at most
     0.001 sqrt(g H), the mean pressure error at most 0.5 % of rho g H, the surface within 0.5 l0
-    of its start. Measured: fastest 8.3e-4 sqrt(g H), rms 1.4e-4 sqrt(g H), pressure error
-    0.04 %, surface 0.19 l0, kinetic energy 2.9e-6 J/m over 2-4 s and 2.6e-6 over 5-6 s; the
-    regression bound on the fastest is 1.5e-3 (1.8 times the measured). With the default
+    of its start. Measured: fastest 9.6e-4 sqrt(g H), rms 1.4e-4 sqrt(g H), pressure error
+    0.04 %, surface 0.17 l0, kinetic energy 3.0e-6 J/m over 2-4 s and 2.5e-6 over 4-6 s; the
+    regression bound on the fastest is 1.5e-3 (1.6 times the measured). With the default
     'hybrid' ghosts (Shepard under the surface, where the kernel sum is below beta) the contact
     lines stir: the fastest particle reaches 4.5e-3 sqrt(g H) by 3.5 s (7.2e-3 at 20 s)."""
     r = still_tank(6.0, *STILL_WATER_METHOD)
