@@ -337,3 +337,30 @@ def test_still_water_at_water_viscosity_stays_still_with_linear_ghosts():
     assert fastest.max() <= 1.5e-3, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
     assert err.mean() <= 0.005, f"pressure error {err.mean():.2e} of rho g H"
     assert surface.max() <= 0.5, f"surface moved {surface.max():.2f} l0"
+
+
+def test_linear_ghosts_are_shepard_where_their_fit_is_ill_posed():
+    """With igcb.ghost = 'mls' the model's ghost rows carry the wall fit's guard: a ghost over the
+    water of a tank (jittered by 0.05 l0) whose linear fit has weights' magnitudes summing past 6
+    (an extrapolation into the air) gets the Shepard row, non-negative and summing to one; the
+    linear rows with sums up to 3 (the bulk) are left as they are."""
+    from helpers import example_model
+    from igcbsph import ghosts
+    from igcbsph import wall_operators as wop
+
+    cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.02", *STILL_WATER_METHOD)
+    P = model.particles
+    P.x += 0.05 * 0.02 * np.random.default_rng(1).uniform(-1.0, 1.0, P.x.shape)
+    model.update_neighbours()
+    B, g = model.boundary, model.gpairs
+    vol = P.m / P.rho
+    unguarded, _ = ghosts.interpolation(g, P.n, vol, np.ones(B.size), ghosts.MLS, model.c.beta)
+    gain = np.asarray(abs(unguarded).sum(axis=1)).ravel()
+    ill = gain > 6.0
+    assert ill.sum() >= 4, "no ill-posed ghost row to test"
+    G = model.G.toarray()
+    assert (G[ill] >= 0.0).all() and np.allclose(G[ill].sum(axis=1), 1.0)
+    U = unguarded.toarray()
+    linear = (gain > 0.0) & (gain <= 3.0) & np.isclose(U @ P.x[:, 1], B.xg[:, 1], rtol=0.0, atol=1e-12)
+    assert linear.sum() > 100
+    assert np.allclose(G[linear], U[linear], rtol=0.0, atol=1e-15)
