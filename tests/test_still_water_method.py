@@ -15,11 +15,11 @@ window in r_e where neither the sliding mode nor the first row's gravity mode gr
 import numpy as np
 import pytest
 
-from igcbsph import config
+from igcbsph import config, ghosts
 from igcbsph.kernels import KERNEL_IDS, dwdr, smoothing_length
 from igcbsph.simulation import build_model
 
-from helpers import EXAMPLES
+from helpers import EXAMPLES, example_model
 
 
 def dynamical_matrix_min(kernel, lattice, ratio=3.3, n_k=25):
@@ -301,8 +301,6 @@ def still_tank(end, *overrides):
     """The hydrostatic example at l0 = 0.01 and its dt = 5e-4, nu = 1e-6: per 0.05 s from 2 s on,
     the fastest and rms speeds over sqrt(g H), the kinetic energy, the mean pressure error over
     rho g H and the free surface's largest move in l0."""
-    from helpers import example_model
-
     cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.01", "fluid.viscosity=1e-6", *overrides)
     dt, l0, H = cfg.time.dt, 0.01, 0.3
     U = np.sqrt(9.8 * H)
@@ -344,10 +342,6 @@ def test_linear_ghosts_are_shepard_where_their_fit_is_ill_posed():
     water of a tank (jittered by 0.05 l0) whose linear fit has weights' magnitudes summing past 6
     (an extrapolation into the air) gets the Shepard row, non-negative and summing to one; the
     linear rows with sums up to 3 (the bulk) are left as they are."""
-    from helpers import example_model
-    from igcbsph import ghosts
-    from igcbsph import wall_operators as wop
-
     cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.02", *STILL_WATER_METHOD)
     P = model.particles
     P.x += 0.05 * 0.02 * np.random.default_rng(1).uniform(-1.0, 1.0, P.x.shape)
