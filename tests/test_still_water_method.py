@@ -358,3 +358,49 @@ def test_linear_ghosts_are_shepard_where_their_fit_is_ill_posed():
     linear = (gain > 0.0) & (gain <= 3.0) & np.isclose(U @ P.x[:, 1], B.xg[:, 1], rtol=0.0, atol=1e-12)
     assert linear.sum() > 100
     assert np.allclose(G[linear], U[linear], rtol=0.0, atol=1e-15)
+
+
+def test_linear_ghosts_across_a_film_are_shepard():
+    """A film on a wall: one row of particles 0.5 l0 off the wall, disordered by 0.15 l0 across
+    the row and 0.05 l0 along it, and a ghost 0.5 l0 off the row (3.65 l0, 20 draws). The row's
+    linear fit across the film is nearly ill-posed: its weights' magnitudes sum to 5.5 (median),
+    inside the gain guard's blend, so the gain-guarded row still moves by 0.07 under a 0.01 l0
+    jitter of the film. The film's spread along the normal (0.15 l0) is under FIT_SPREAD, so the
+    model's row is Shepard, non-negative and summing to one, and moves by 0.015. A ghost of
+    a lattice filling the half-plane (spread 0.5 l0 and more) keeps its linear row."""
+    from igcbsph.kernels import KERNEL_IDS, smoothing_length
+    from igcbsph.model import FIT_GAIN, FIT_SPREAD
+    from igcbsph.neighbours import Box, find_pairs
+
+    l0, r_e = 0.01, 0.0365
+    kernel = KERNEL_IDS["quintic"]
+    h = smoothing_length(kernel, r_e)
+    box = Box(np.array([-1.0, -1.0]), np.array([2.0, 2.0]), np.zeros(2, dtype=np.bool_))
+    ix, iy = np.meshgrid(np.arange(-10, 11), np.arange(0, 8))
+    lattice = np.column_stack([(ix.ravel() + 0.5) * l0, (iy.ravel() + 0.5) * l0])  # wall at y = 0
+    normal, spread = np.array([[0.0, 1.0]]), (FIT_SPREAD[0] * l0, FIT_SPREAD[1] * l0)
+    ghost = np.array([[0.003, 1.0 * l0]])
+
+    def row(x, guard):
+        q = find_pairs(ghost, x, r_e, h, kernel, box)
+        kw = {"gain": FIT_GAIN, "normal": normal, "spread": spread} if guard == "model" else {"gain": FIT_GAIN}
+        G, _ = ghosts.interpolation(q, len(x), np.full(len(x), l0 * l0), np.ones(1), ghosts.MLS, 0.95, **kw)
+        return G.toarray()[0]
+
+    full, full_model = row(lattice, "gain"), row(lattice, "model")
+    assert np.array_equal(full, full_model) and np.isclose(full @ lattice[:, 1], ghost[0, 1])
+    gains, moves = [], {"gain": [], "model": []}
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        film = lattice[lattice[:, 1] < l0].copy()
+        film += rng.normal(0.0, 1.0, film.shape) * np.array([0.05, 0.15]) * l0
+        jittered = film + rng.normal(0.0, 0.01 * l0, film.shape)
+        q = find_pairs(ghost, film, r_e, h, kernel, box)
+        G, _ = ghosts.interpolation(q, len(film), np.full(len(film), l0 * l0), np.ones(1), ghosts.MLS, 0.95)
+        gains.append(np.abs(G.toarray()).sum())
+        model_row = row(film, "model")
+        assert (model_row >= 0.0).all() and np.isclose(model_row.sum(), 1.0)
+        for guard in moves:
+            moves[guard].append(np.abs(row(film, guard) - row(jittered, guard)).sum())
+    assert FIT_GAIN[0] < np.median(gains) < FIT_GAIN[1], f"median gain {np.median(gains):.2f}"
+    assert np.mean(moves["gain"]) > 3.0 * np.mean(moves["model"]), moves

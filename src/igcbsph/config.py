@@ -299,8 +299,9 @@ class IGCB:
         "hybrid",
         "ghost-point interpolation (23)-(24): 'shepard' (the paper), 'mls' (linear wherever the fit is "
         "well posed: a row whose weights' magnitudes sum past 3 is blended toward Shepard, and is "
-        "Shepard from 6), or 'hybrid' (MLS where the ghost's full kernel sum is at least beta, "
-        "Shepard elsewhere)",
+        "Shepard from 6; so is a row whose fluid spreads less than 0.3 l0 along the wall normal, "
+        "Shepard from 0.2 l0: a film), or 'hybrid' (MLS where the ghost's full kernel sum is at "
+        "least beta, Shepard elsewhere)",
         choices=("hybrid", "shepard", "mls"),
     )
     divergence_velocity: str = key(

@@ -13,11 +13,14 @@ GHOST_IDS = {"shepard": SHEPARD, "mls": MLS, "hybrid": HYBRID}
 
 
 @numba.njit(cache=True, parallel=True)
-def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_hi):
+def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_hi, normal, spread_lo, spread_hi):
     """Row k: Shepard V_j W_gj / sum V W, or MLS V_j W_gj [1, o_k].M^-1 [1, x_j - x_g]: the linear
     fit about the ghost evaluated at the ghost plus o_k = at[k] (at: zeros for the ghost itself).
     An MLS row whose weights' magnitudes sum to g > gain_lo (it would amplify noise in the data
-    g times) is blended toward the Shepard row, linearly in g, and is the Shepard row from gain_hi."""
+    g times) is blended toward the Shepard row, linearly in g, and is the Shepard row from gain_hi.
+    So is a row whose support's spread along the wall normal (the weighted standard deviation of
+    n . (x_j - x_g)) falls from spread_hi to spread_lo: a support thin across the wall (a film)
+    leaves the fit's slope toward the ghost to its noise."""
     n = len(start) - 1
     data = np.zeros(len(j))
     linear = np.zeros(n, dtype=np.bool_)
@@ -58,6 +61,13 @@ def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_h
                     data[p] = vol[j[p]] * w[p] * (c0 - c1 * x_ij[p, 0] - c2 * x_ij[p, 1]) / det
                     gain += abs(data[p])
                 lam = 1.0 if gain <= gain_lo else max((gain_hi - gain) / (gain_hi - gain_lo), 0.0)
+                if spread_hi > 0.0:
+                    nx, ny = normal[k, 0], normal[k, 1]
+                    mean_n = (nx * m01 + ny * m02) / m00
+                    var_n = (nx * nx * m11 + 2.0 * nx * ny * m12 + ny * ny * m22) / m00 - mean_n * mean_n
+                    spread = np.sqrt(max(var_n, 0.0))
+                    if spread < spread_hi:
+                        lam = min(lam, max((spread - spread_lo) / (spread_hi - spread_lo), 0.0))
                 linear[k] = lam > 0.0
                 if lam == 1.0:
                     continue
@@ -70,15 +80,19 @@ def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_h
     return data, linear
 
 
-def interpolation(pairs, n_fluid, vol, kernel_sum, mode, beta, at=None, gain=(np.inf, np.inf)):
+def interpolation(pairs, n_fluid, vol, kernel_sum, mode, beta, at=None, gain=(np.inf, np.inf), normal=None, spread=(0.0, 0.0)):
     """G (K x N, CSR) from the ghost-to-fluid pairs; vol = m/rho of the fluid particles.
 
     at (K x 2): evaluate each row's linear fit that far from its ghost (Shepard rows: at the
     ghost); None: at the ghost. gain: (lo, hi), where an MLS row's sum of |weights| starts to be
-    blended toward Shepard and where it is Shepard.
+    blended toward Shepard and where it is Shepard. normal (K x 2), spread: (lo, hi), where an MLS
+    row's spread along its normal (a length) makes it Shepard and from where it is untouched;
+    (0, 0): no such guard.
     """
     K = len(pairs.start) - 1
     at = np.zeros((K, 2)) if at is None else np.ascontiguousarray(at, dtype=np.float64)
-    data, linear = _weights(pairs.start, pairs.j, pairs.x_ij, pairs.w, vol, kernel_sum, mode, beta, at, float(gain[0]), float(gain[1]) + 1e-12)
+    normal = np.zeros((K, 2)) if normal is None else np.ascontiguousarray(normal, dtype=np.float64)
+    lo, hi = float(spread[0]), float(spread[1])
+    data, linear = _weights(pairs.start, pairs.j, pairs.x_ij, pairs.w, vol, kernel_sum, mode, beta, at, float(gain[0]), float(gain[1]) + 1e-12, normal, lo, max(hi, lo + 1e-12) if hi > 0 else 0.0)
     G = sp.csr_matrix((data, pairs.j, pairs.start), shape=(K, n_fluid))
     return G, linear

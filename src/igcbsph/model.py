@@ -97,6 +97,9 @@ WALL_FIT_CENTRE = 0.75  # in l0: where u* is fitted for its value at the wall (p
 # MLS row (the wall fit's, and the ghosts' with igcb.ghost = 'mls') is blended toward the Shepard
 # value, which it is from the second figure on (tests)
 FIT_GAIN = (3.0, 6.0)
+# a ghost row's support thinner than this along the wall normal, in l0 (one row of particles on the
+# wall, a film), makes its linear fit Shepard from the first figure and leaves it from the second
+FIT_SPREAD = (0.2, 0.3)
 WETTED = 0.15  # the fit centre's kernel sum of fluid volumes from which the projection applies there
 COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with kept responses
 COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
@@ -177,8 +180,10 @@ class Model:
                     self.gwpairs.start, self.gwpairs.j, self.gwpairs.w, B.w
                 )
                 # MLS rows are guarded against an ill-posed fit, as the wall fit's below
-                gain = FIT_GAIN if self.ghost_mode == ghosts.MLS else (np.inf, np.inf)
-                self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta, gain=gain)
+                guarded = self.ghost_mode == ghosts.MLS
+                gain = FIT_GAIN if guarded else (np.inf, np.inf)
+                spread = (FIT_SPREAD[0] * c.l0, FIT_SPREAD[1] * c.l0) if guarded else (0.0, 0.0)
+                self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta, gain=gain, normal=B.n, spread=spread)
                 self.supported = np.diff(g.start) > 0
                 if self.projection_at is not None and self.wall_fit:
                     # the projection condition needs u* at the wall, not at the ghost: u*_g . n
