@@ -286,13 +286,19 @@ def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder():
     rises, a few particles left on its top are pressed onto it; the walls' part (18) took their
     density above beta, their rows of (4) were nearly all wall part, the pressures swung by
     1e5 Pa from step to step and the run blew up at 1.14 s (12 m/s). With such particles at
-    p = 0 the fastest particle stays below 0.6 m/s (sampled every 50 steps: at most 0.53 m/s;
-    sqrt(g H) = 2.2 m/s)."""
+    p = 0 the fastest particle stays below 0.6 m/s (at most 0.58 m/s, in the entry splash at
+    0.15 s; sqrt(g H) = 2.2 m/s), and the net force on the body in any one step after 0.5 s, as
+    the film forms on its top, stays under 10 of its weights (measured 4.0)."""
     cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", "fluid.viscosity=1e-6")
-    fastest, sparse = 0.0, 0
+    body = model.bodies[0]
+    fastest, sparse, kick = 0.0, 0, 0.0
     while model.time < 1.3 - 1e-9:
+        v = body.v.copy()
         model.advance(cfg.time.dt)
         fastest = max(fastest, float(np.linalg.norm(model.particles.u, axis=1).max()))
         sparse = max(sparse, int(model.sparse.sum()))
+        if model.time > 0.5:
+            kick = max(kick, float(np.linalg.norm(body.v - v)) / cfg.time.dt / 9.8)
     assert sparse > 0
     assert fastest < 0.6, f"{fastest:.2f} m/s"
+    assert kick < 10.0, f"a step's net force reached {kick:.1f} weights"

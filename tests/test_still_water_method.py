@@ -266,7 +266,7 @@ SMALL_TANK = [
 @pytest.mark.parametrize(
     "overrides, corner",
     [
-        ([], True),
+        (["igcb.neumann=paper", "igcb.ghost=hybrid", "isph.alpha=0.005"], True),
         (["igcb.neumann=projection", "igcb.projection_velocity=wall"], False),
     ],
     ids=["paper", "projection-wall"],
