@@ -20,3 +20,16 @@ def particles_inside_parts(model):
     """Number of fluid particles inside any wall or body cell now."""
     B = model.boundary
     return sum(int(inside(model.particles.x, B.part_segments(p)).sum()) for p in B.parts)
+
+
+def half_plane_lattice(l0=0.01, r_e=0.0365):
+    """A square lattice over a wall at y = 0 (21 columns, 8 rows) with the quintic kernel's
+    constants: (lattice, kernel, h, box)."""
+    from igcbsph.kernels import KERNEL_IDS, smoothing_length
+    from igcbsph.neighbours import Box
+
+    kernel = KERNEL_IDS["quintic"]
+    box = Box(np.array([-1.0, -1.0]), np.array([2.0, 2.0]), np.zeros(2, dtype=np.bool_))
+    ix, iy = np.meshgrid(np.arange(-10, 11), np.arange(0, 8))
+    lattice = np.column_stack([(ix.ravel() + 0.5) * l0, (iy.ravel() + 0.5) * l0])
+    return lattice, kernel, smoothing_length(kernel, r_e), box

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from helpers import EXAMPLES, example_model
+from helpers import EXAMPLES, example_model, half_plane_lattice
 
 L, H, A, G = 1.0, 0.5, 0.01, 9.8
 K = np.pi / L
@@ -52,16 +52,11 @@ def test_the_wall_fit_does_not_extrapolate_a_film():
     divided by dt, throw the film off. Such a row takes the Shepard value at the centre; one in
     between is a blend of the two."""
     from igcbsph.ghosts import MLS, interpolation
-    from igcbsph.kernels import KERNEL_IDS, smoothing_length
     from igcbsph.model import WALL_FIT_CENTRE, FIT_GAIN
-    from igcbsph.neighbours import Box, find_pairs
+    from igcbsph.neighbours import find_pairs
 
     l0, r_e = 0.01, 0.0365
-    kernel = KERNEL_IDS["quintic"]
-    h = smoothing_length(kernel, r_e)
-    box = Box(np.array([-1.0, -1.0]), np.array([2.0, 2.0]), np.zeros(2, dtype=np.bool_))
-    ix, iy = np.meshgrid(np.arange(-10, 11), np.arange(0, 8))
-    lattice = np.column_stack([(ix.ravel() + 0.5) * l0, (iy.ravel() + 0.5) * l0])  # wall at y = 0
+    lattice, kernel, h, box = half_plane_lattice(l0, r_e)  # wall at y = 0
     row = lattice[lattice[:, 1] < l0] + np.random.default_rng(5).normal(0.0, 0.05 * l0, (21, 2))
     centre = np.array([[0.005, WALL_FIT_CENTRE * l0]])
     at = np.array([[0.0, -WALL_FIT_CENTRE * l0]])

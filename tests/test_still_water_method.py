@@ -19,7 +19,7 @@ from igcbsph import config, ghosts
 from igcbsph.kernels import KERNEL_IDS, dwdr, smoothing_length
 from igcbsph.simulation import build_model
 
-from helpers import EXAMPLES, example_model
+from helpers import EXAMPLES, example_model, half_plane_lattice
 
 
 def dynamical_matrix_min(kernel, lattice, ratio=3.3, n_k=25):
@@ -368,22 +368,19 @@ def test_linear_ghosts_across_a_film_are_shepard():
     jitter of the film. The film's spread along the normal (0.15 l0) is under FIT_SPREAD, so the
     model's row is Shepard, non-negative and summing to one, and moves by 0.015. A ghost of
     a lattice filling the half-plane (spread 0.5 l0 and more) keeps its linear row."""
-    from igcbsph.kernels import KERNEL_IDS, smoothing_length
     from igcbsph.model import FIT_GAIN, FIT_SPREAD
-    from igcbsph.neighbours import Box, find_pairs
+    from igcbsph.neighbours import find_pairs
 
     l0, r_e = 0.01, 0.0365
-    kernel = KERNEL_IDS["quintic"]
-    h = smoothing_length(kernel, r_e)
-    box = Box(np.array([-1.0, -1.0]), np.array([2.0, 2.0]), np.zeros(2, dtype=np.bool_))
-    ix, iy = np.meshgrid(np.arange(-10, 11), np.arange(0, 8))
-    lattice = np.column_stack([(ix.ravel() + 0.5) * l0, (iy.ravel() + 0.5) * l0])  # wall at y = 0
+    lattice, kernel, h, box = half_plane_lattice(l0, r_e)
     normal, spread = np.array([[0.0, 1.0]]), (FIT_SPREAD[0] * l0, FIT_SPREAD[1] * l0)
     ghost = np.array([[0.003, 1.0 * l0]])
 
+    guards = {"none": {}, "gain": {"gain": FIT_GAIN}, "model": {"gain": FIT_GAIN, "normal": normal, "spread": spread}}
+
     def row(x, guard):
         q = find_pairs(ghost, x, r_e, h, kernel, box)
-        kw = {"gain": FIT_GAIN, "normal": normal, "spread": spread} if guard == "model" else {"gain": FIT_GAIN}
+        kw = guards[guard]
         G, _ = ghosts.interpolation(q, len(x), np.full(len(x), l0 * l0), np.ones(1), ghosts.MLS, 0.95, **kw)
         return G.toarray()[0]
 
@@ -395,9 +392,7 @@ def test_linear_ghosts_across_a_film_are_shepard():
         film = lattice[lattice[:, 1] < l0].copy()
         film += rng.normal(0.0, 1.0, film.shape) * np.array([0.05, 0.15]) * l0
         jittered = film + rng.normal(0.0, 0.01 * l0, film.shape)
-        q = find_pairs(ghost, film, r_e, h, kernel, box)
-        G, _ = ghosts.interpolation(q, len(film), np.full(len(film), l0 * l0), np.ones(1), ghosts.MLS, 0.95)
-        gains.append(np.abs(G.toarray()).sum())
+        gains.append(np.abs(row(film, "none")).sum())
         model_row = row(film, "model")
         assert (model_row >= 0.0).all() and np.isclose(model_row.sum(), 1.0)
         for guard in moves:
