@@ -82,7 +82,7 @@ def test_check_small_case(tmp_path, small):
 
 def test_check_warns_of_four_points_under_the_papers_wall_condition(tmp_path):
     """2x2 Gauss points under igcb.neumann = 'paper' blew up the hydrostatic example at step
-    339; check says so, naming the wall, and says nothing under the default ('auto') or with one
+    339; check says so, naming the wall, and says nothing under the default ('projection') or with one
     point per cell."""
     case = ROOT / "src" / "igcbsph" / "examples" / "hydrostatic_tank.toml"
     four = ("--set", "wall.0.integration_points=4")

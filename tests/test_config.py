@@ -51,7 +51,7 @@ def test_minimal_file_loads_with_defaults(tmp_path):
         section = getattr(cfg, name)
         assert section == type(section)()
     assert cfg.fluid.spacing == 0.005 and cfg.fluid.density == 1000.0
-    assert cfg.kernel.type == "quintic" and cfg.kernel.radius == 3.3
+    assert cfg.kernel.type == "quintic" and cfg.kernel.radius == 3.65
     assert cfg.physics.gravity == (0.0, -9.8)
     assert isinstance(cfg.fluid.spacing, float) and isinstance(cfg.poisson.max_iterations, int)
     with pytest.raises(dataclasses.FrozenInstanceError):

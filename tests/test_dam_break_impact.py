@@ -85,7 +85,6 @@ def test_wall_plateau_pressure_matches_buchner(wall_pressure):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="at H/40 the pressure at 0.2 H rises 17 % late (H/80: 8 %; README, dam break against a wall)")
 def test_first_impact_at_the_wall_matches_buchner(wall_pressure):
     T, mean = wall_pressure
     Tm, Pm = measured()

@@ -94,11 +94,12 @@ def test_standing_wave_keeps_its_period_and_energy():
     """Bounds: the period within 2 % of omega^2 = g k tanh(k H), and at least 80 % of the
     amplitude after 5 periods. The amplitude is the surface's cos(k x) part, least-squares fitted
     with A exp(-gamma t) sin(omega t + phi) over 6 s. The example's l0 = 0.01 runs for 8 minutes
-    (measured +0.40 %, 0.913); this is l0 = 0.02, with the method the example sets: r_e = 3.65 l0 (3.3 l0 blows up at 1.9 s from the
-    floor, the sliding-rows mode) and the projection condition read at the wall (under (25) a
-    particle in a floor corner oscillates, growing, and blows the run up at 2.4 s; read at the
-    ghost, the wave's kinetic energy trebles in 0.6 s), as the example sets. Measured: period
-    +0.99 %, amplitude after 5 periods 0.919 (1.67 % lost per period)."""
+    (measured +0.40 %, 0.913, with hybrid ghosts); this is l0 = 0.02, on the defaults: r_e = 3.65
+    l0 (3.3 l0 blows up at 1.9 s from the floor, the sliding-rows mode) and the projection
+    condition read at the wall (under (25) a particle in a floor corner oscillates, growing, and
+    blows the run up at 2.4 s; read at the ghost, the wave's kinetic energy trebles in 0.6 s).
+    Measured: period +0.76 %, amplitude after 5 periods 0.942 (1.19 % lost per period; with
+    hybrid ghosts and the wall fit's wetted threshold at 0.15: +0.99 %, 0.919)."""
     l0 = 0.02
     cfg, model = example_model("standing_wave.toml", f"fluid.spacing={l0}")
     dt = cfg.time.dt

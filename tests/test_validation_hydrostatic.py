@@ -104,8 +104,8 @@ def test_no_odd_even_pressure_oscillation_at_the_corners(overrides):
     much density (2.3 % in a corner: a half lattice sum plus the exact wall integral is not the
     full lattice sum, which the one-point rule reproduces). Under the paper's (25) the corners
     then start an odd-even pressure oscillation (the example at l0 = 0.005 blew up at step 339),
-    so the default igcb.neumann = "auto" takes the projection form there. From step 21 to 60 the
-    worst particle must stay within 10 % of rho g H (measured: 1 point 0.44 %, 4 points 4.8 %;
-    4 points under (25), igcb.neumann = "paper": 244 %)."""
+    so the default is the projection form. From step 21 to 60 the worst particle must stay within
+    10 % of rho g H (measured at r_e = 3.3 l0 with igcb.neumann = "auto", (25) at one point:
+    1 point 0.44 %, 4 points 4.8 %; 4 points under (25), igcb.neumann = "paper": 244 %)."""
     worst = largest_pressure_errors(60, *overrides)
     assert worst[20:].max() < 0.10, f"largest error {worst[20:].max():.3f} of rho g H (steps 21-60)"

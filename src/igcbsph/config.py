@@ -76,7 +76,7 @@ class Physics:
 class Kernel:
     type: str = key("quintic", "smoothing kernel", choices=("quintic", "wendland2", "cubic"))
     radius: float = key(
-        3.3,
+        3.65,
         "influence radius r_e in units of l0 (the kernel's support; the paper's 3.3). The quintic's square "
         "lattice is stable under pressure only for 3.6-3.9, and its first row over a floor only up to "
         "3.68 (README, still water)",
@@ -296,7 +296,7 @@ class Coupling:
 @dataclass(frozen=True)
 class IGCB:
     ghost: str = key(
-        "hybrid",
+        "mls",
         "ghost-point interpolation (23)-(24): 'shepard' (the paper), 'mls' (linear wherever the fit is "
         "well posed: a row whose weights' magnitudes sum past 3 is blended toward Shepard, and is "
         "Shepard from 6; so is a row whose fluid spreads less than 0.3 l0 along the wall normal, "
@@ -317,7 +317,7 @@ class IGCB:
         check=in_range(0.0, 0.5),
     )
     neumann: str = key(
-        "auto",
+        "projection",
         "wall pressure gradient in (26): 'paper' rho (g - a_wall) . n (25), or 'projection' "
         "rho/dt (u*_g - v_wall^{n+1}) . n, which equals (25) for fluid that does not cross the wall "
         "and pushes back fluid that does; 'auto': projection at walls and bodies with more than one "
@@ -325,11 +325,11 @@ class IGCB:
         choices=("auto", "projection", "paper"),
     )
     projection_velocity: str = key(
-        "ghost",
+        "wall",
         "u*_g in the projection condition: 'ghost' (u* at the ghost point, d/2 inside the fluid) or "
         "'wall' (a linear fit about a point 0.75 l0 inside, evaluated at the wall: the ghost's value is "
         "off by d/2 d(u.n)/dn, which over dt is a spurious wall pressure gradient in a standing wave; "
-        "a point with under 0.15 of a kernel of water at that centre, a film, takes (25))",
+        "a point with under 0.5 of a kernel of water at that centre, a film, takes (25))",
         choices=("ghost", "wall"),
     )
 

@@ -100,7 +100,7 @@ FIT_GAIN = (3.0, 6.0)
 # a ghost row's support thinner than this along the wall normal, in l0 (one row of particles on the
 # wall, a film), makes its linear fit Shepard from the first figure and leaves it from the second
 FIT_SPREAD = (0.2, 0.3)
-WETTED = 0.15  # the fit centre's kernel sum of fluid volumes from which the projection applies there
+WETTED = 0.5  # the fit centre's kernel sum of fluid volumes from which the projection applies there
 COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with kept responses
 COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
 
