@@ -319,17 +319,19 @@ def still_tank(end, *overrides):
 
 
 @pytest.mark.slow
-def test_still_water_at_water_viscosity_stays_still_with_linear_ghosts():
+def test_still_water_at_water_viscosity_stays_still_on_the_defaults():
     """Still water at nu = 1e-6 in the hydrostatic example's tank (l0 = 0.01 instead of 0.005, to
-    6 s instead of 20, for time) on the still-water method, against the bounds set for the
-    example: from 2 s on the fastest particle at most 0.005 sqrt(g H) and the rms speed at most
-    0.001 sqrt(g H), the mean pressure error at most 0.5 % of rho g H, the surface within 0.5 l0
-    of its start. Measured: fastest 9.6e-4 sqrt(g H), rms 1.4e-4 sqrt(g H), pressure error
-    0.04 %, surface 0.17 l0, kinetic energy 3.0e-6 J/m over 2-4 s and 2.5e-6 over 4-6 s; the
-    regression bound on the fastest is 1.5e-3 (1.6 times the measured). With the default
-    'hybrid' ghosts (Shepard under the surface, where the kernel sum is below beta) the contact
-    lines stir: the fastest particle reaches 4.5e-3 sqrt(g H) by 3.5 s (7.2e-3 at 20 s)."""
-    r = still_tank(6.0, *STILL_WATER_METHOD)
+    6 s instead of 20, for time) on the defaults, against the bounds set for the example: from
+    2 s on the fastest particle at most 0.005 sqrt(g H) and the rms speed at most 0.001 sqrt(g H),
+    the mean pressure error at most 0.5 % of rho g H, the surface within 0.5 l0 of its start.
+    Measured: fastest 1.16e-3 sqrt(g H), rms 1.7e-4 sqrt(g H), pressure error 0.04 %, surface
+    0.31 l0, kinetic energy 4.2e-6 J/m over 2-4 s and 4.5e-6 over 4-6 s; the regression bound on
+    the fastest is 1.5e-3 (1.3 times the measured; 9.6e-4 with alpha = 0.05, the still-water
+    method). With 'hybrid' ghosts (Shepard under the surface, where the kernel sum is below
+    beta; the default before) the contact lines stir: the fastest particle reaches 4.5e-3
+    sqrt(g H) by 3.5 s (7.2e-3 at 20 s). At the example's own l0 = 0.005 the defaults hold the
+    targets to about 5 s only (README, still water)."""
+    r = still_tank(6.0)
     t, fastest, rms, ke, err, surface = r.T
     assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
     assert fastest.max() <= 1.5e-3, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
