@@ -289,12 +289,9 @@ def test_floor_corner_mode_of_a_small_tank(tmp_path, overrides, corner):
         assert rate[0] < 1.0, f"fastest {rate[0]:.2f} /s at {x[peak]}"
 
 
-# the standing wave's method (r_e = 3.65 l0, the projection condition read at the wall) with
-# linear ghosts wherever their fit is well posed, and ten times the paper's density term
-STILL_WATER_METHOD = [
-    "kernel.radius=3.65", "igcb.neumann=projection", "igcb.projection_velocity=wall", "igcb.ghost=mls",
-    "isph.alpha=0.05",
-]
+# the defaults (r_e = 3.65 l0, the projection condition read at the wall, linear ghosts wherever
+# their fit is well posed) with ten times the paper's density term
+STILL_WATER_METHOD = ["isph.alpha=0.05"]
 
 
 def still_tank(end, *overrides):
