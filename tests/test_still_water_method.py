@@ -139,6 +139,25 @@ def test_constant_shifting_acts_in_still_water_where_the_velocity_form_does_not(
         assert np.abs(model.particles.u).max() == 0.0  # still water stays at rest
 
 
+
+@pytest.mark.parametrize("velocity, exact", [("taylor", False), ("kept", True)])
+def test_shifting_with_the_velocity_kept_leaves_the_momentum_unchanged(velocity, exact):
+    # a jittered lattice in a Taylor-Green field: Lind's Taylor step u + (dr . grad) u changes
+    # sum m u, since (dr . grad) u is not antisymmetric in the pairs; carrying u leaves it exact
+    model = periodic_model("shifting.enabled=true", "shifting.form=constant", f"shifting.velocity={velocity}", jitter=0.1)
+    P = model.particles
+    before = P.m @ P.u
+    scale = P.m @ np.linalg.norm(P.u, axis=1)
+    x0 = P.x.copy()
+    model.shift(1e-3)
+    assert np.abs(P.x - x0).max() > 1e-3 * model.c.l0  # it did shift
+    change = np.abs(P.m @ P.u - before).max() / scale
+    if exact:
+        assert change <= 1e-14
+    else:
+        assert change > 1e-8
+
+
 FLOOR_STRIP = """
 [case]
 name = "still_strip"

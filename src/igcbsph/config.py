@@ -162,6 +162,12 @@ class Shifting:
         "the kernel's zero-order moment, as Khayyer et al. 2017; none at band particles next to a wall)",
         choices=("surface", "band"),
     )
+    velocity: str = key(
+        "taylor",
+        "the velocity a shifted particle carries: 'taylor' (u + (dr . grad) u, Lind et al. 2012; not "
+        "conservative) or 'kept' (u unchanged, so sum m u is unchanged by the shift)",
+        choices=("taylor", "kept"),
+    )
 
 
 @dataclass(frozen=True)

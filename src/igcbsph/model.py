@@ -39,6 +39,7 @@ class Constants:
     consistent_gradient: bool = False  # take the zero-order part out of (19) where the kernel is complete
     shifting_diffusion: float = 0.0  # D of the constant form dr = -D h^2 grad C; 0: Lind's velocity form
     shifting_band: bool = False  # tangential-only shifting at surface particles and their neighbours
+    shifting_taylor: bool = True  # shifted particles take u + (dr . grad) u; False: u kept
     surface_neighbours: float = 0.0  # fewer fluid neighbours than this: a surface particle (0: off)
 
     @property
@@ -87,6 +88,7 @@ def constants_from(cfg) -> Constants:
         consistent_gradient=cfg.isph.gradient == "consistent",
         shifting_diffusion=cfg.shifting.diffusion if cfg.shifting.form == "constant" else 0.0,
         shifting_band=cfg.shifting.near_surface == "band",
+        shifting_taylor=cfg.shifting.velocity == "taylor",
         surface_neighbours=cfg.isph.surface_neighbours * (len(lattice_distances(1.0, cfg.kernel.radius)) - 1) if cfg.isph.beta > 0 else 0.0,
     )
 

@@ -3,7 +3,8 @@
 dr_i = -D grad C_i with D = A h |u_i| dt (Lind's form) or D = D_0 h^2 (a fixed diffusion),
 grad C_i = sum_j (m_j/rho_j) (1 + R (W_ij/W(l0))^n) grad_i W_ij (R = 0.2, n = 4 against the
 tensile instability), then u is corrected to
-the new position by a first-order Taylor step. At free-surface particles (or the whole band of
+the new position by a first-order Taylor step (or, with shifting.velocity = 'kept', carried
+unchanged, which leaves the fluid's momentum as it was). At free-surface particles (or the whole band of
 surface particles and their neighbours, as Khayyer, Gotoh and Shimizu 2017) only the component
 along the surface is kept, so the surface does not diffuse outward.
 """
@@ -67,7 +68,8 @@ def shift(model, dt):
     limit = 0.2 * c.l0
     mag = np.linalg.norm(dr, axis=1)
     dr *= np.minimum(1.0, limit / np.maximum(mag, 1e-300))[:, None]
-    grad_u = op.gradient_vector(q.start, q.j, q.x_ij, q.f, P.m, P.rho, P.u)
-    P.u = P.u + np.einsum("nab,nb->na", grad_u, dr)
+    if c.shifting_taylor:
+        grad_u = op.gradient_vector(q.start, q.j, q.x_ij, q.f, P.m, P.rho, P.u)
+        P.u = P.u + np.einsum("nab,nb->na", grad_u, dr)
     P.x = P.x + dr
     model.wrap_periodic()
