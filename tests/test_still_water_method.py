@@ -139,7 +139,6 @@ def test_constant_shifting_acts_in_still_water_where_the_velocity_form_does_not(
         assert np.abs(model.particles.u).max() == 0.0  # still water stays at rest
 
 
-
 @pytest.mark.parametrize("velocity, exact", [("taylor", False), ("kept", True)])
 def test_shifting_with_the_velocity_kept_leaves_the_momentum_unchanged(velocity, exact):
     # a jittered lattice in a Taylor-Green field: Lind's Taylor step u + (dr . grad) u changes
