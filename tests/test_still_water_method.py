@@ -354,6 +354,28 @@ def test_still_water_at_water_viscosity_stays_still_on_the_defaults():
     assert surface.max() <= 0.5, f"surface moved {surface.max():.2f} l0"
 
 
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dry, low, high", [("extrapolated", -1.0, -0.08), ("atmospheric", -0.04, 0.2), ("clipped", -0.04, 0.2)])
+def test_dry_wall_points_at_the_air_pressure_stop_the_contact_line_sinking(dry, low, high):
+    """The hydrostatic tank at l0 = 0.02, nu = 1e-6, to 2.5 s: the top row's corner particles by
+    the side walls. The wall points above the water line have ghosts whose linear fit
+    extrapolates the hydrostatic profile past the surface, to suctions of some 30 Pa (at
+    l0 = 0.01) that pull the contact-line particle down the wall: measured -0.106 l0 at 2.5 s
+    (-0.163 l0 by 4 s; -0.25 l0 by 4 s at l0 = 0.01). With those points at the air's pressure
+    it moves +0.048 l0 ('atmospheric'; -0.033 by 4 s) or +0.133 l0 ('clipped', the default;
+    +0.123 by 4 s). Bounds: a sink past 0.08 l0 with the extrapolation; with the air's pressure
+    no sink past 0.04 l0 and no rise past 0.2 l0 (1.5 times the larger rise measured)."""
+    cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.02", "fluid.viscosity=1e-6", f"igcb.dry_pressure={dry}")
+    P, l0 = model.particles, 0.02
+    top = np.flatnonzero(P.x[:, 1] > 0.3 - l0)
+    corners = top[[np.argmin(P.x[top, 0]), np.argmax(P.x[top, 0])]]
+    y0 = P.x[corners, 1].copy()
+    while model.time < 2.5 - 1e-9:
+        model.advance(cfg.time.dt)
+    move = (P.x[corners, 1] - y0) / l0
+    assert np.all((move > low) & (move < high)), f"the corner particles moved {move} l0"
+
 def test_linear_ghosts_are_shepard_where_their_fit_is_ill_posed():
     """With igcb.ghost = 'mls' the model's ghost rows carry the wall fit's guard: a ghost over the
     water of a tank (jittered by 0.05 l0) whose linear fit has weights' magnitudes summing past 6

@@ -41,6 +41,7 @@ class Constants:
     shifting_band: bool = False  # tangential-only shifting at surface particles and their neighbours
     shifting_taylor: bool = True  # shifted particles take u + (dr . grad) u; False: u kept
     surface_neighbours: float = 0.0  # fewer fluid neighbours than this: a surface particle (0: off)
+    kernel_volume: float = 1.0  # sum_j V_j W_ij over a full lattice (the volume a kernel sum reads as full)
 
     @property
     def w0(self):
@@ -85,6 +86,7 @@ def constants_from(cfg) -> Constants:
         shifting=cfg.shifting.coefficient if cfg.shifting.enabled else 0.0,
         surface_mirror=cfg.isph.surface_pressure == "mirror",
         lattice_f_sum=lattice_sum(l0, rho0, r_e, h, kernel, "f"),
+        kernel_volume=lattice_sum(l0, 1.0, r_e, h, kernel),
         consistent_gradient=cfg.isph.gradient == "consistent",
         shifting_diffusion=cfg.shifting.diffusion if cfg.shifting.form == "constant" else 0.0,
         shifting_band=cfg.shifting.near_surface == "band",
@@ -103,6 +105,7 @@ FIT_GAIN = (3.0, 6.0)
 # wall, a film), makes its linear fit Shepard from the first figure and leaves it from the second
 FIT_SPREAD = (0.2, 0.3)
 WETTED = 0.5  # the fit centre's kernel sum of fluid volumes from which the projection applies there
+DRY = 0.5  # of a full kernel: the fit centre's sum of fluid and wall volumes under which a point is in the air
 COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with kept responses
 COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
 
@@ -140,6 +143,8 @@ class Model:
             if not self.projection_at.any():
                 self.projection_at = None
         self.wall_fit = igcb is not None and igcb.projection_velocity == "wall"
+        self.dry_atmospheric = igcb is not None and igcb.dry_pressure == "atmospheric"
+        self.dry_clipped = igcb is not None and igcb.dry_pressure == "clipped"
         self._u_star_wall, self._dt = None, None
         self._closure = None  # closed fluid: (row of the pinned particle, response to a unit source)
         self.wall_gap = igcb.keep_out * c.l0 if igcb is not None else 0.0
@@ -187,31 +192,50 @@ class Model:
                 spread = (FIT_SPREAD[0] * c.l0, FIT_SPREAD[1] * c.l0) if guarded else (0.0, 0.0)
                 self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta, gain=gain, normal=B.n, spread=spread)
                 self.supported = np.diff(g.start) > 0
-                if self.projection_at is not None and self.wall_fit:
-                    # the projection condition needs u* at the wall, not at the ghost: u*_g . n
-                    # differs from it by about d/2 d(u.n)/dn, which divided by dt is a spurious
-                    # wall pressure gradient wherever the normal velocity varies near the wall
-                    # (a standing wave's). So u* is fitted linearly about a point WALL_FIT_CENTRE
-                    # l0 off the wall on the fluid's side, the same for all the points of a wall
-                    # position, and the fit evaluated at the surface point s (Shepard rows:
-                    # the value at that point).
+                fit = self.projection_at is not None and self.wall_fit
+                self.G_p = self.G
+                if fit or self.dry_atmospheric:
+                    # the fit centre, WALL_FIT_CENTRE l0 off the wall on the fluid's side
                     out = B.xg - B.s
                     centre = B.s + WALL_FIT_CENTRE * c.l0 * out / np.linalg.norm(out, axis=1)[:, None]
                     cq = find_pairs(centre, P.x, c.r_e, c.h, c.kernel, c.box)
                     cw = find_pairs(centre, B.x, c.r_e, c.h, c.kernel, c.box)
                     water = wop.volume_sum(cq.start, cq.j, cq.w, vol)
                     centre_sum = water + wop.volume_sum(cw.start, cw.j, cw.w, B.w)
-                    self.G_wall, _ = ghosts.interpolation(cq, P.n, vol, centre_sum, self.ghost_mode, c.beta, at=B.s - centre, gain=FIT_GAIN)
                     # a point with only a film or a drop by it is not wetted: the projection there
                     # would hold on the wall fluid that leaves it (a cylinder rising out of the
                     # water), so it takes (25)
                     self.wetted = water >= WETTED
+                    # a point whose fit centre's kernel is more than half empty, neither water nor
+                    # wall, is in the air (above the water line): with igcb.dry_pressure =
+                    # 'atmospheric' it takes the air's pressure, p_g = 0, where the ghost's fit would
+                    # extrapolate the hydrostatic profile past the surface to a suction that holds the
+                    # contact-line particles to the wall
+                    self.dry = centre_sum < DRY * c.kernel_volume
+                    if self.dry_atmospheric and self.dry.any():
+                        self.G_p = sp.diags((~self.dry).astype(np.float64)) @ self.G
+                if fit:
+                    # the projection condition needs u* at the wall, not at the ghost: u*_g . n
+                    # differs from it by about d/2 d(u.n)/dn, which divided by dt is a spurious
+                    # wall pressure gradient wherever the normal velocity varies near the wall
+                    # (a standing wave's). So u* is fitted linearly about the fit centre, the same
+                    # for all the points of a wall position, and the fit evaluated at the surface
+                    # point s (Shepard rows: the value at that point)
+                    self.G_wall, _ = ghosts.interpolation(cq, P.n, vol, centre_sum, self.ghost_mode, c.beta, at=B.s - centre, gain=FIT_GAIN)
             P.surface = P.rho < c.beta * c.rho0
             # a film or a drop on a wall: the walls' part (18) can lift its density above beta,
             # and with a handful of fluid neighbours its row of (4) is nearly all wall part, so
             # it takes p = 0 (a surface particle under either surface condition)
             self.sparse = np.diff(q.start) < c.surface_neighbours
             P.surface |= self.sparse
+            if B and self.dry_clipped:
+                # the air's pressure where the ghost's fit, read with the last step's pressures,
+                # falls below it by a free surface: a lagged active set of p_g >= 0, which switches
+                # a point where its extrapolated pressure crosses zero, so without a jump
+                g = self.gpairs
+                by_surface = np.bincount(np.repeat(np.arange(B.size), np.diff(g.start)), weights=P.surface[g.j], minlength=B.size) > 0
+                suction = by_surface & (self.G @ P.p < 0.0)
+                self.G_p = sp.diags((~suction).astype(np.float64)) @ self.G if suction.any() else self.G
 
     def wall_velocity(self, u, condition=True):
         """u at the integration points from the ghosts: (27)-(30) if condition, else a copy of u_g."""
@@ -296,7 +320,7 @@ class Model:
                 wq = self.wpairs
                 rho_i = P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))]
                 B = sp.csr_matrix((-2.0 * rho_i * Bd.w[wq.j] * wq.f, wq.j, wq.start), shape=(P.n, Bd.size))
-                W = sp.diags(np.asarray(B.sum(axis=1)).ravel()) - B @ self.G
+                W = sp.diags(np.asarray(B.sum(axis=1)).ravel()) - B @ self.G_p
                 A = A + W.tocsr()[unknown][:, unknown] if not pinned else A + W
                 if coupled:
                     self.free_body_acceleration(zero=True)  # unknowns now: solved with p below
@@ -457,7 +481,7 @@ class Model:
         """(36)-(37) pressure part of (fx, fy, M) on each free body for pressures p and offsets q."""
         P, Bd = self.particles, self.boundary
         wq = self.wpairs
-        p_k = self.G @ p + q
+        p_k = self.G_p @ p + q
         reaction = np.zeros((Bd.size, 2))
         wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, Bd.w, p_k, p, P.rho, P.m, reaction)
         forces = self.part_forces_from(reaction)
@@ -465,7 +489,7 @@ class Model:
 
     def wall_pressure(self, p):
         """(26) integration-point pressure p_k = p_g + d rho (g - a) . n; 0 + offset without fluid."""
-        return self.G @ p + self.neumann_offset()
+        return self.G_p @ p + self.neumann_offset()
 
     def corrector(self, u_star, p, dt):
         """(5) u^{n+1} = u* - dt/rho grad p^{n+1}, grad p with its wall part (19)."""
