@@ -361,11 +361,12 @@ def test_dry_wall_points_at_the_air_pressure_stop_the_contact_line_sinking(dry, 
     """The hydrostatic tank at l0 = 0.02, nu = 1e-6, to 2.5 s: the top row's corner particles by
     the side walls. The wall points above the water line have ghosts whose linear fit
     extrapolates the hydrostatic profile past the surface, to suctions of some 30 Pa (at
-    l0 = 0.01) that pull the contact-line particle down the wall: measured -0.106 l0 at 2.5 s
+    l0 = 0.01) that pull the contact-line particle down the wall: measured -0.113 l0 at 2.5 s
     (-0.163 l0 by 4 s; -0.25 l0 by 4 s at l0 = 0.01). With those points at the air's pressure
-    it moves +0.048 l0 ('atmospheric'; -0.033 by 4 s) or +0.133 l0 ('clipped', the default;
-    +0.123 by 4 s). Bounds: a sink past 0.08 l0 with the extrapolation; with the air's pressure
-    no sink past 0.04 l0 and no rise past 0.2 l0 (1.5 times the larger rise measured)."""
+    it moves +0.012 l0 ('atmospheric'; -0.035 by 4 s) or +0.086 l0 ('clipped'); with
+    alpha = 0.02, -0.106, +0.048 and +0.133 l0. Bounds: a sink past 0.08 l0 with the
+    extrapolation; with the air's pressure no sink past 0.04 l0 and no rise past 0.2 l0 (1.5
+    times the largest rise measured)."""
     cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.02", "fluid.viscosity=1e-6", f"igcb.dry_pressure={dry}")
     P, l0 = model.particles, 0.02
     top = np.flatnonzero(P.x[:, 1] > 0.3 - l0)
