@@ -143,8 +143,7 @@ class Model:
             if not self.projection_at.any():
                 self.projection_at = None
         self.wall_fit = igcb is not None and igcb.projection_velocity == "wall"
-        self.dry_atmospheric = igcb is not None and igcb.dry_pressure == "atmospheric"
-        self.dry_clipped = igcb is not None and igcb.dry_pressure == "clipped"
+        self.dry_pressure = igcb.dry_pressure if igcb is not None else "extrapolated"
         self._u_star_wall, self._dt = None, None
         self._closure = None  # closed fluid: (row of the pinned particle, response to a unit source)
         self.wall_gap = igcb.keep_out * c.l0 if igcb is not None else 0.0
@@ -193,8 +192,8 @@ class Model:
                 self.G, _ = ghosts.interpolation(g, P.n, vol, kernel_sum, self.ghost_mode, c.beta, gain=gain, normal=B.n, spread=spread)
                 self.supported = np.diff(g.start) > 0
                 fit = self.projection_at is not None and self.wall_fit
-                self.G_p = self.G
-                if fit or self.dry_atmospheric:
+                dry = None
+                if fit or self.dry_pressure == "atmospheric":
                     # the fit centre, WALL_FIT_CENTRE l0 off the wall on the fluid's side
                     out = B.xg - B.s
                     centre = B.s + WALL_FIT_CENTRE * c.l0 * out / np.linalg.norm(out, axis=1)[:, None]
@@ -211,9 +210,7 @@ class Model:
                     # 'atmospheric' it takes the air's pressure, p_g = 0, where the ghost's fit would
                     # extrapolate the hydrostatic profile past the surface to a suction that holds the
                     # contact-line particles to the wall
-                    self.dry = centre_sum < DRY * c.kernel_volume
-                    if self.dry_atmospheric and self.dry.any():
-                        self.G_p = sp.diags((~self.dry).astype(np.float64)) @ self.G
+                    dry = centre_sum < DRY * c.kernel_volume
                 if fit:
                     # the projection condition needs u* at the wall, not at the ghost: u*_g . n
                     # differs from it by about d/2 d(u.n)/dn, which divided by dt is a spurious
@@ -228,14 +225,17 @@ class Model:
             # it takes p = 0 (a surface particle under either surface condition)
             self.sparse = np.diff(q.start) < c.surface_neighbours
             P.surface |= self.sparse
-            if B and self.dry_clipped:
-                # the air's pressure where the ghost's fit, read with the last step's pressures,
-                # falls below it by a free surface: a lagged active set of p_g >= 0, which switches
-                # a point where its extrapolated pressure crosses zero, so without a jump
-                g = self.gpairs
-                by_surface = np.bincount(np.repeat(np.arange(B.size), np.diff(g.start)), weights=P.surface[g.j], minlength=B.size) > 0
-                suction = by_surface & (self.G @ P.p < 0.0)
-                self.G_p = sp.diags((~suction).astype(np.float64)) @ self.G if suction.any() else self.G
+            if B:
+                # G_p: the ghosts' pressure rows, 0 at the points in the air (igcb.dry_pressure)
+                air = dry if self.dry_pressure == "atmospheric" else None
+                if self.dry_pressure == "clipped":
+                    # where the ghost's fit, read with the last step's pressures, falls below the
+                    # air's by a free surface: a lagged active set of p_g >= 0, which switches a
+                    # point where its extrapolated pressure crosses zero, so without a jump
+                    g = self.gpairs
+                    by_surface = wop.volume_sum(g.start, g.j, g.w, P.surface.astype(np.float64)) > 0.0
+                    air = by_surface & (self.G @ P.p < 0.0)
+                self.G_p = sp.diags((~air).astype(np.float64)) @ self.G if air is not None and air.any() else self.G
 
     def wall_velocity(self, u, condition=True):
         """u at the integration points from the ghosts: (27)-(30) if condition, else a copy of u_g."""
