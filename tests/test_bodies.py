@@ -309,20 +309,20 @@ def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder(film_ca
     part (18) took their density above beta, their rows of (4) were nearly all wall part, the
     pressures swung by 1e5 Pa from step to step and the run blew up at 1.14 s (12 m/s). Such
     particles now take p = 0. Bounds, after 0.5 s, as the film forms: the net force on the body in
-    any one step under 10 of its weights (measured 1.5; 74.8 with the wall fit's wetted threshold
+    any one step under 10 of its weights (measured 0.78; 74.8 with the wall fit's wetted threshold
     at 0.15 of a kernel of water instead of 0.5), and the fastest particle under 0.7 m/s
-    (measured 0.61 m/s, a particle flung off the body's side as it rises, at 0.78 s: a regression
-    bound 15 % above it; 12 m/s as it blew up; sqrt(g H) = 2.2 m/s)."""
+    (measured 0.60 m/s, at 0.57 s: a regression bound 17 % above it; 0.61 m/s on alpha = 0.005
+    with the extrapolated wall pressure, 1.20 m/s on alpha = 0.02 with it; 12 m/s as it blew up;
+    sqrt(g H) = 2.2 m/s)."""
     assert film_case["sparse"] > 0
     assert film_case["kick"] < 10.0, f"a step's net force reached {film_case['kick']:.1f} weights"
     assert film_case["film"] < 0.7, f"{film_case['film']:.2f} m/s"
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the entry splash reaches 0.80 m/s at r_e = 3.65 l0 with linear ghosts (0.58 m/s at 3.3 l0, hybrid ghosts)")
+@pytest.mark.xfail(strict=True, reason="the entry splash reaches 0.76 m/s at r_e = 3.65 l0 with linear ghosts (0.58 m/s at 3.3 l0, hybrid ghosts)")
 def test_paper_case_at_water_viscosity_enters_without_a_fast_splash(film_case):
     """Before 0.5 s, as the cylinder enters the water (its fastest 0.56 m/s), the fastest
     particle stays under 0.6 m/s: the regression bound set on the method before r_e = 3.65 l0 and
-    linear ghosts became the default (measured 0.58 m/s then, at 0.15 s). Now 0.80 m/s at
-    0.148 s."""
+    linear ghosts became the default (measured 0.58 m/s then, at 0.15 s). Now 0.76 m/s."""
     assert film_case["entry"] < 0.6, f"{film_case['entry']:.2f} m/s"

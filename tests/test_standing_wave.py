@@ -132,9 +132,11 @@ def test_wall_projection_lets_a_cylinder_rise_out_of_the_water():
     381 N (6 times the body's weight) threw it up to a draft of 0.06 R (centre at 0.547 m) and
     the run failed at 1.0 s. Points whose fit centre holds less than 0.15 of a kernel of water
     take (25) instead. Bounds: the run reaches 1.3 s and the draft stays above 0.6 R (measured
-    0.80 R at the highest; equilibrium 1.49 R); the net force on the body in any one step after
-    0.5 s stays under 10 of its weights (measured 5.8; 49.9 when the wall fit extrapolates the
-    film on the body's top unguarded)."""
+    0.92 R at the highest; equilibrium 1.49 R); the net force on the body in any one step after
+    0.5 s stays under 10 of its weights (measured 0.75; 5.8 on alpha = 0.005 with the
+    extrapolated wall pressure, 382 on alpha = 0.02 with it, 49.9 when the wall fit extrapolates
+    the film on the body's top unguarded; with the air's pressure at the points in the air
+    alone it blows up at 0.8 s)."""
     cfg, model = example_model(
         "cylinder_drop.toml", "fluid.spacing=0.01", "fluid.viscosity=1e-6", "kernel.radius=3.65",
         "igcb.neumann=projection", "igcb.projection_velocity=wall",

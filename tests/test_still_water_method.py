@@ -339,13 +339,14 @@ def test_still_water_at_water_viscosity_stays_still_on_the_defaults():
     6 s instead of 20, for time) on the defaults, against the bounds set for the example: from
     2 s on the fastest particle at most 0.005 sqrt(g H) and the rms speed at most 0.001 sqrt(g H),
     the mean pressure error at most 0.5 % of rho g H, the surface within 0.5 l0 of its start.
-    Measured: fastest 1.16e-3 sqrt(g H), rms 1.7e-4 sqrt(g H), pressure error 0.04 %, surface
-    0.31 l0, kinetic energy 4.2e-6 J/m over 2-4 s and 4.5e-6 over 4-6 s; the regression bound on
-    the fastest is 1.5e-3 (1.3 times the measured; 9.6e-4 with alpha = 0.05, the still-water
-    method). With 'hybrid' ghosts (Shepard under the surface, where the kernel sum is below
-    beta; the default before) the contact lines stir: the fastest particle reaches 4.5e-3
-    sqrt(g H) by 3.5 s (7.2e-3 at 20 s). At the example's own l0 = 0.005 the defaults hold the
-    targets to about 5 s only (README, still water)."""
+    Measured: fastest 1.18e-3 sqrt(g H) (at 2 s, 5.4e-4 by 6 s), rms 1.8e-4 sqrt(g H), pressure
+    error 0.04 %, surface 0.14 l0, kinetic energy 5.6e-6 J/m over 2-4 s and 4.0e-6 over 4-6 s;
+    the regression bound on the fastest is 1.5e-3 (1.3 times the measured). With
+    igcb.dry_pressure = 'clipped' (the air's pressure by the sign of the fit alone) the contact
+    lines stir: 9.1e-3 sqrt(g H) at 3.9 s; on alpha = 0.005 with the extrapolated wall pressure
+    (the defaults before) 1.16e-3 here, but at the example's own l0 = 0.005 the targets held to
+    about 5 s only. With 'hybrid' ghosts (Shepard under the surface, where the kernel sum is below
+    beta) the fastest particle reaches 4.5e-3 sqrt(g H) by 3.5 s (README, still water)."""
     r = still_tank(6.0)
     t, fastest, rms, ke, err, surface = r.T
     assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
@@ -361,11 +362,11 @@ def test_dry_wall_points_at_the_air_pressure_stop_the_contact_line_sinking(dry, 
     """The hydrostatic tank at l0 = 0.02, nu = 1e-6, to 2.5 s: the top row's corner particles by
     the side walls. The wall points above the water line have ghosts whose linear fit
     extrapolates the hydrostatic profile past the surface, to suctions of some 30 Pa (at
-    l0 = 0.01) that pull the contact-line particle down the wall: measured -0.113 l0 at 2.5 s
-    (-0.163 l0 by 4 s; -0.25 l0 by 4 s at l0 = 0.01). With those points at the air's pressure
-    it moves +0.012 l0 ('atmospheric'; -0.035 by 4 s) or +0.086 l0 ('clipped'); with
-    alpha = 0.02, -0.106, +0.048 and +0.133 l0. Bounds: a sink past 0.08 l0 with the
-    extrapolation; with the air's pressure no sink past 0.04 l0 and no rise past 0.2 l0 (1.5
+    l0 = 0.01) that pull the contact-line particle down the wall: measured -0.106 l0 at 2.5 s
+    (-0.113 l0 on alpha = 0.005, -0.163 l0 by 4 s). With those points at the air's pressure
+    it moves +0.048 l0 ('atmospheric') or +0.133 l0 ('clipped'; on alpha = 0.005, +0.012 l0
+    with the points in the air alone and +0.086 l0 clipped). Bounds: a sink past 0.08 l0 with
+    the extrapolation; with the air's pressure no sink past 0.04 l0 and no rise past 0.2 l0 (1.5
     times the largest rise measured)."""
     cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.02", "fluid.viscosity=1e-6", f"igcb.dry_pressure={dry}")
     P, l0 = model.particles, 0.02

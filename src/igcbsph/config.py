@@ -86,7 +86,7 @@ class Kernel:
 
 @dataclass(frozen=True)
 class ISPH:
-    alpha: float = key(5.0e-3, "stabilization parameter of the density term in (4)", check=in_range(0.0, 1.0))
+    alpha: float = key(2.0e-2, "stabilization parameter of the density term in (4)", check=in_range(0.0, 1.0))
     beta: float = key(
         0.95,
         "free-surface threshold: rho < beta rho0 marks a surface particle (p = 0). Not used where the "
@@ -339,14 +339,14 @@ class IGCB:
         choices=("ghost", "wall"),
     )
     dry_pressure: str = key(
-        "extrapolated",
+        "atmospheric",
         "pressure at the wall points by the free surface: 'extrapolated' from the ghost's fit as anywhere "
         "else (the paper; above the water line the fit extrapolates the hydrostatic profile to a "
         "suction that pulls the contact line down the wall), 'clipped' (the air's pressure, p_g = 0, "
         "where the fit read with the last step's pressures falls below it at a ghost with a surface "
-        "particle in its kernel: p_g >= 0 there, switched without a jump) or 'atmospheric' (p_g = 0 "
-        "at every point whose fit centre, 0.75 l0 off the wall, has under half a kernel of water "
-        "and wall)",
+        "particle in its kernel: p_g >= 0 there, switched without a jump) or 'atmospheric' (as "
+        "'clipped', and p_g = 0 at every point whose fit centre, 0.75 l0 off the wall, has under half "
+        "a kernel of water and wall: the points in the air)",
         choices=("extrapolated", "clipped", "atmospheric"),
     )
 

@@ -227,14 +227,20 @@ class Model:
             P.surface |= self.sparse
             if B:
                 # G_p: the ghosts' pressure rows, 0 at the points in the air (igcb.dry_pressure)
-                air = dry if self.dry_pressure == "atmospheric" else None
-                if self.dry_pressure == "clipped":
+                air = None
+                if self.dry_pressure in ("clipped", "atmospheric"):
                     # where the ghost's fit, read with the last step's pressures, falls below the
                     # air's by a free surface: a lagged active set of p_g >= 0, which switches a
                     # point where its extrapolated pressure crosses zero, so without a jump
                     g = self.gpairs
                     by_surface = wop.volume_sum(g.start, g.j, g.w, P.surface.astype(np.float64)) > 0.0
                     air = by_surface & (self.G @ P.p < 0.0)
+                if self.dry_pressure == "atmospheric":
+                    # and every point in the air by geometry, whatever its fit reads: the fit's
+                    # positive values above the water line push the contact line up the wall.
+                    # The geometry alone misses the suction under a film left on a body that
+                    # rises out of the water, the sign alone the air above the water line
+                    air |= dry
                 self.G_p = sp.diags((~air).astype(np.float64)) @ self.G if air is not None and air.any() else self.G
 
     def wall_velocity(self, u, condition=True):
