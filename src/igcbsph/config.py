@@ -346,7 +346,8 @@ class IGCB:
         "where the fit read with the last step's pressures falls below it at a ghost with a surface "
         "particle in its kernel: p_g >= 0 there, switched without a jump) or 'atmospheric' (as "
         "'clipped', and p_g = 0 at every point whose fit centre, 0.75 l0 off the wall, has under half "
-        "a kernel of water and wall: the points in the air)",
+        "a kernel of water and wall, the points in the air, unless the fit reads over 5 rho g l0 "
+        "there: water pressed on the wall)",
         choices=("extrapolated", "clipped", "atmospheric"),
     )
 

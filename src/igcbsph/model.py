@@ -106,6 +106,7 @@ FIT_GAIN = (3.0, 6.0)
 FIT_SPREAD = (0.2, 0.3)
 WETTED = 0.5  # the fit centre's kernel sum of fluid volumes from which the projection applies there
 DRY = 0.5  # of a full kernel: the fit centre's sum of fluid and wall volumes under which a point is in the air
+PRESSED = 5.0  # in rho0 |g| l0: the fit's pressure above which a point in the air by geometry has water pressed on it
 COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with kept responses
 COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
 
@@ -234,13 +235,16 @@ class Model:
                     # point where its extrapolated pressure crosses zero, so without a jump
                     g = self.gpairs
                     by_surface = wop.volume_sum(g.start, g.j, g.w, P.surface.astype(np.float64)) > 0.0
-                    air = by_surface & (self.G @ P.p < 0.0)
+                    fit_lag = self.G @ P.p
+                    air = by_surface & (fit_lag < 0.0)
                 if self.dry_pressure == "atmospheric":
-                    # and every point in the air by geometry, whatever its fit reads: the fit's
-                    # positive values above the water line push the contact line up the wall.
-                    # The geometry alone misses the suction under a film left on a body that
-                    # rises out of the water, the sign alone the air above the water line
-                    air |= dry
+                    # and every point in the air by geometry, unless water is pressed on it (a jet
+                    # running up a wall, a film pressed on a body): the fit's positive values above
+                    # the water line push the contact line up the wall. The geometry alone misses
+                    # the suction under a film left on a body that rises out of the water, the
+                    # sign alone the air above the water line
+                    pressed = fit_lag > PRESSED * c.rho0 * np.linalg.norm(c.g) * c.l0
+                    air |= dry & ~pressed
                 self.G_p = sp.diags((~air).astype(np.float64)) @ self.G if air is not None and air.any() else self.G
 
     def wall_velocity(self, u, condition=True):
