@@ -86,7 +86,7 @@ class Kernel:
 
 @dataclass(frozen=True)
 class ISPH:
-    alpha: float = key(2.0e-2, "stabilization parameter of the density term in (4)", check=in_range(0.0, 1.0))
+    alpha: float = key(2.0e-2, "stabilization parameter of the density term in (4) (the paper: 5e-3)", check=in_range(0.0, 1.0))
     beta: float = key(
         0.95,
         "free-surface threshold: rho < beta rho0 marks a surface particle (p = 0). Not used where the "

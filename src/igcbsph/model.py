@@ -207,10 +207,7 @@ class Model:
                     # water), so it takes (25)
                     self.wetted = water >= WETTED
                     # a point whose fit centre's kernel is more than half empty, neither water nor
-                    # wall, is in the air (above the water line): with igcb.dry_pressure =
-                    # 'atmospheric' it takes the air's pressure, p_g = 0, where the ghost's fit would
-                    # extrapolate the hydrostatic profile past the surface to a suction that holds the
-                    # contact-line particles to the wall
+                    # wall, is in the air (above the water line; its pressure row below)
                     dry = centre_sum < DRY * c.kernel_volume
                 if fit:
                     # the projection condition needs u* at the wall, not at the ghost: u*_g . n
@@ -239,10 +236,10 @@ class Model:
                     air = by_surface & (fit_lag < 0.0)
                 if self.dry_pressure == "atmospheric":
                     # and every point in the air by geometry, unless water is pressed on it (a jet
-                    # running up a wall, a film pressed on a body): the fit's positive values above
-                    # the water line push the contact line up the wall. The geometry alone misses
-                    # the suction under a film left on a body that rises out of the water, the
-                    # sign alone the air above the water line
+                    # running up a wall): above the water line the fit extrapolates the hydrostatic
+                    # profile to suctions and positive values alike, which move the contact line
+                    # along the wall. The geometry alone misses the suction under a film left on a
+                    # body that rises out of the water, the sign alone the air above the water line
                     pressed = fit_lag > PRESSED * c.rho0 * np.linalg.norm(c.g) * c.l0
                     air |= dry & ~pressed
                 self.G_p = sp.diags((~air).astype(np.float64)) @ self.G if air is not None and air.any() else self.G
