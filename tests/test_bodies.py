@@ -157,6 +157,46 @@ def test_reactions_balance_the_wall_forces_on_the_fluid():
     assert np.abs(on_fluid + reactions).max() <= 1e-10 * scale
 
 
+@pytest.mark.parametrize("rule", ["normal", "reactions"])
+def test_pressure_turns_no_round_body(rule):
+    """Pressure acts along the surface normal, so it exerts no moment on a circular body, whatever
+    the particles' order. A fully submerged disk (l0 = 0.01) among particles jittered by up to
+    0.1 l0, under the hydrostatic pressure: by coupling.torque = 'normal' (the default: the
+    non-viscous reactions' normal parts at the mesh faces' midpoints) its moment is round-off
+    (measured 3e-15 N m/m), against 1.1e-3 N m/m from every reaction at its point (the paper's
+    (37), where the pair forces along x_ik carry tangential parts), which turns the body by the
+    particles' disorder. Both rules give the body the same force."""
+    from igcbsph import wall_operators as wop
+
+    cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.01", f"coupling.torque={rule}")
+    P, B = model.particles, model.boundary
+    P.x = P.x + np.random.default_rng(1).uniform(-1e-3, 1e-3, P.x.shape)
+    model.update_neighbours()
+    H = 0.4
+    p = cfg.fluid.density * 9.8 * (H - P.x[:, 1])
+    p_k = cfg.fluid.density * 9.8 * (H - B.x[:, 1])
+    reaction = np.zeros((B.size, 2))
+    wq = model.wpairs
+    wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, p_k, p, P.rho, P.m, reaction)
+    fx, fy, moment = model.part_forces_from(reaction)[model.bodies[0].part]
+    weight = cfg.fluid.density * 9.8 * math.pi * 0.05**2  # the buoyancy, for scale
+    assert 0.9 < fy / weight < 1.1
+    if rule == "normal":
+        assert abs(moment) < 1e-12 * weight * 0.05
+    else:
+        assert abs(moment) > 1e-4 * weight * 0.05
+
+
+def test_auto_takes_the_projection_at_walls_and_25_at_bodies():
+    """igcb.neumann = 'auto' (the default): the projection condition at the tank, the paper's
+    (25) at the cylinder the fluid moves."""
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02")
+    B = model.boundary
+    body = np.zeros(B.size, dtype=bool)
+    body[B.parts[model.bodies[0].part].ips] = True
+    assert model.projection_at[~body].all() and not model.projection_at[body].any()
+
+
 def released(density, end, *sets, l0=0.01, dt=0.001):
     """The submerged cylinder example (l0 = 0.01 m unless given), run to `end`; (model, max
     particles inside, largest displacement and rotation of the body from its start)."""
@@ -327,11 +367,12 @@ def test_a_drop_on_a_wall_takes_zero_pressure():
 @pytest.fixture(scope="module")
 def film_case():
     """The paper's case at nu = 1e-6, coarse (l0 = 0.02, dt = 1e-3), to 1.3 s: the fastest
-    particle before and after 0.5 s, the most film particles at a step, and the largest net force
-    on the body in one step after 0.5 s, in its weights."""
+    particle before and after 0.5 s, the most film particles at a step, the largest net force
+    on the body in one step after 0.5 s, in its weights, and the body's largest rotation and
+    sideways drift (in l0)."""
     cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", "fluid.viscosity=1e-6")
     body = model.bodies[0]
-    fastest, sparse, kick = [0.0, 0.0], 0, 0.0
+    fastest, sparse, kick, turn, drift = [0.0, 0.0], 0, 0.0, 0.0, 0.0
     while model.time < 1.3 - 1e-9:
         v = body.v.copy()
         model.advance(cfg.time.dt)
@@ -340,7 +381,9 @@ def film_case():
         sparse = max(sparse, int(model.sparse.sum()))
         if late:
             kick = max(kick, float(np.linalg.norm(body.v - v)) / cfg.time.dt / 9.8)
-    return dict(entry=fastest[0], film=fastest[1], sparse=sparse, kick=kick)
+        turn = max(turn, abs(body.theta))
+        drift = max(drift, abs(body.x[0] - 0.4) / 0.02)
+    return dict(entry=fastest[0], film=fastest[1], sparse=sparse, kick=kick, turn=turn, drift=drift)
 
 
 @pytest.mark.slow
@@ -349,10 +392,11 @@ def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder(film_ca
     part (18) took their density above beta, their rows of (4) were nearly all wall part, the
     pressures swung by 1e5 Pa from step to step and the run blew up at 1.14 s (12 m/s). Such
     particles now take p = 0. Bounds, after 0.5 s, as the film forms: the net force on the body in
-    any one step under 10 of its weights (measured 1.74 with the default shifting, 0.78 without;
-    74.8 with the wall fit's wetted threshold at 0.15 of a kernel of water instead of 0.5), and
-    the fastest particle under 0.7 m/s (measured 0.67 m/s with the default shifting, 0.60 m/s
-    without, the regression bound set 17 % above that; 0.61 m/s on alpha = 0.005 with the
+    any one step under 10 of its weights (measured 5.41 on the defaults, (25) at the body; 1.74
+    with the projection condition there, 0.78 without shifting; 74.8 with the wall fit's wetted
+    threshold at 0.15 of a kernel of water instead of 0.5), and the fastest particle under
+    0.7 m/s (measured 0.55 m/s on the defaults; 0.67 m/s with the projection at the body, 0.60 m/s
+    without shifting, the regression bound set 17 % above that; 0.61 m/s on alpha = 0.005 with the
     extrapolated wall pressure, 1.20 m/s on alpha = 0.02 with it; 12 m/s as it blew up;
     sqrt(g H) = 2.2 m/s)."""
     assert film_case["sparse"] > 0
@@ -361,10 +405,27 @@ def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder(film_ca
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the entry splash reaches 1.02 m/s with the default shifting (0.76 m/s without; 0.58 m/s at 3.3 l0, hybrid ghosts)")
+def test_paper_case_at_water_viscosity_keeps_its_symmetry(film_case):
+    """The case is mirror-symmetric, so the cylinder neither turns nor drifts; at nu = 1e-6 only
+    round-off breaks the symmetry, and the particles' order breaks it at the scale of l0 within
+    a second (under the body, where the two sides meet). Bounds over 10 s: rotation 0.01 rad,
+    drift 0.1 l0; here over 1.3 s at l0 = 0.02. Measured 2.6e-6 rad and 0.0066 l0 (regression
+    bounds 1e-4 rad and 0.03 l0). Before, 2.0 rad and 0.6 l0 by 1.5 s at l0 = 0.01: the pair
+    forces' tangential parts at the disk's points gave its moment the particles' disorder
+    (coupling.torque = 'reactions', the paper's (37)), and the projection condition at the body
+    threw the film on its top off (igcb.neumann = 'projection'). At l0 = 0.02 the drift reaches
+    0.2 l0 by 3 s (rotation 2.3e-4 rad), over the bound for 10 s (README, the paper's case at
+    water's viscosity)."""
+    assert film_case["turn"] < 0.01 and film_case["drift"] < 0.1, film_case
+    assert film_case["turn"] < 1e-4, f"{film_case['turn']:.2e} rad: the regression bound"
+    assert film_case["drift"] < 0.03, f"{film_case['drift']:.4f} l0: the regression bound"
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the entry splash reaches 0.71 m/s on the defaults (1.02 m/s with the projection condition at the body; 0.58 m/s at 3.3 l0, hybrid ghosts)")
 def test_paper_case_at_water_viscosity_enters_without_a_fast_splash(film_case):
     """Before 0.5 s, as the cylinder enters the water (its fastest 0.56 m/s), the fastest
     particle stays under 0.6 m/s: the regression bound set on the method before r_e = 3.65 l0 and
-    linear ghosts became the default (measured 0.58 m/s then, at 0.15 s). Now 1.02 m/s (0.76 m/s
-    without shifting)."""
+    linear ghosts became the default (measured 0.58 m/s then, at 0.15 s). Now 0.71 m/s (1.02 m/s
+    with the projection condition at the body, 0.76 m/s with it and without shifting)."""
     assert film_case["entry"] < 0.6, f"{film_case['entry']:.2f} m/s"

@@ -34,6 +34,8 @@ class Boundary:
 
     Reference-configuration arrays end in 0; x, s, n, xg, v, a are current. d = 2 d_w is the
     integration-point-to-ghost distance of (26); w = H_m |J_cm| the area each point stands for.
+    face_mid and face_n are the midpoint and unit normal of the surface face that holds s (the
+    moment of the pressure over the surface, coupling.torque = 'normal').
     """
 
     parts: list
@@ -45,12 +47,16 @@ class Boundary:
     part: np.ndarray
     cell: np.ndarray
     no_slip: np.ndarray
+    FM0: np.ndarray = None
+    FN0: np.ndarray = None
     x: np.ndarray = None
     s: np.ndarray = None
     n: np.ndarray = None
     xg: np.ndarray = None
     v: np.ndarray = None
     a: np.ndarray = None
+    face_mid: np.ndarray = None
+    face_n: np.ndarray = None
 
     @property
     def size(self):
@@ -70,17 +76,22 @@ class Boundary:
         n = np.empty_like(self.N0)
         v = np.empty_like(self.X0)
         a = np.empty_like(self.X0)
+        fm = np.empty_like(self.X0)
+        fn = np.empty_like(self.X0)
         for p in self.parts:
             k = p.ips
             x[k] = place(self.X0[k], p.ref0, p.state)
             s[k] = place(self.S0[k], p.ref0, p.state)
             n[k] = self.N0[k] @ rotation(p.state.theta).T
+            fm[k] = place(self.FM0[k], p.ref0, p.state)
+            fn[k] = self.FN0[k] @ rotation(p.state.theta).T
             v[k], a[k] = point_kinematics(s[k], p.ref0, p.state)
             # a surface velocity slides the material along the surface: a wall that stays in
             # place has no normal velocity, so only its tangential part enters (26)-(30)
             vs = p.surface_velocity
             v[k] += vs - (n[k] @ vs)[:, None] * n[k]
         self.x, self.s, self.n, self.v, self.a = x, s, n, v, a
+        self.face_mid, self.face_n = fm, fn
         self.xg = 2.0 * s - x
 
     def part_segments(self, p):
@@ -144,9 +155,26 @@ def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, r_
     return Part(name, mesh, ref0, no_slip, n_ip, np.asarray(surface_velocity, dtype=np.float64), motion, seg, all_seg)
 
 
+def faces_of(s, n, seg, chunk=2048):
+    """Midpoint and unit normal (oriented as n) of the segment nearest each surface point s."""
+    a, b = seg[:, 0], seg[:, 1]
+    t = b - a
+    length2 = np.maximum(np.sum(t * t, axis=1), 1e-300)
+    face = np.empty(len(s), dtype=np.int64)
+    for lo in range(0, len(s), chunk):
+        q = s[lo : lo + chunk, None, :] - a[None]
+        u = np.clip(np.sum(q * t[None], axis=2) / length2, 0.0, 1.0)
+        gap = q - u[..., None] * t[None]
+        face[lo : lo + chunk] = np.argmin(np.sum(gap * gap, axis=2), axis=1)
+    mid = 0.5 * (a + b)[face]
+    normal = np.column_stack([-t[face, 1], t[face, 0]]) / np.sqrt(length2[face])[:, None]
+    normal *= np.where(np.sum(normal * n, axis=1) < 0.0, -1.0, 1.0)[:, None]
+    return mid, normal
+
+
 def assemble(parts, r_e) -> Boundary:
     """Integration points near each part's surface, with their surface points and normals."""
-    X, S, N, D, W, P, C, NS = [], [], [], [], [], [], [], []
+    X, S, N, D, W, P, C, NS, FM, FN = [], [], [], [], [], [], [], [], [], []
     start = 0
     for k, p in enumerate(parts):
         ip = integration_points(p.mesh.points, p.mesh.cells, p.mesh.cell_type, p.n_ip)
@@ -160,10 +188,13 @@ def assemble(parts, r_e) -> Boundary:
         C.append(ip.cell[keep])
         P.append(np.full(keep.sum(), k, dtype=np.int64))
         NS.append(np.full(keep.sum(), p.no_slip))
+        mid, normal = faces_of(s[keep], n[keep], p.segments0)
+        FM.append(mid)
+        FN.append(normal)
         p.ips = slice(start, start + int(keep.sum()))
         start += int(keep.sum())
     cat = np.concatenate
-    b = Boundary(parts, cat(X), cat(S), cat(N), cat(D), cat(W), cat(P), cat(C), cat(NS).astype(np.bool_))
+    b = Boundary(parts, cat(X), cat(S), cat(N), cat(D), cat(W), cat(P), cat(C), cat(NS).astype(np.bool_), cat(FM), cat(FN))
     b.place()
     return b
 

@@ -132,6 +132,7 @@ def restore(model, data: dict):
         model.p_wall = np.array(data["p_wall"])
         model.boundary.set_time(model.time)
     model.reaction = np.zeros((model.boundary.size if model.boundary else 0, 2))
+    model.reaction_viscous = np.zeros_like(model.reaction)
     model.reset_caches()
     model.preconditioners.restore({k[len("precond_"):]: v for k, v in data.items() if k.startswith("precond_")})
     model.response = [np.array(data[f"response{k}"]) if saved else None for k, saved in enumerate(data["response_saved"])]

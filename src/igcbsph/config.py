@@ -299,6 +299,16 @@ class Coupling:
         "body update (31)-(32): 'euler' (explicit, the paper's) or 'symplectic' (semi-implicit Euler)",
         choices=("euler", "symplectic"),
     )
+    torque: str = key(
+        "normal",
+        "moment (37) on a body: 'reactions' (the paper: every reaction at its integration point, so "
+        "fluid and bodies conserve angular momentum exactly) or 'normal' (the viscous reactions so; "
+        "the others, pressure and keep-out, by their component along the normal of the face that "
+        "holds the point's surface point, at the face's midpoint: the moment of the pressure over "
+        "the surface, none on a circle. The pair forces' tangential parts otherwise turn a round "
+        "body by the particles' disorder. What the body does not take is reported in run.json)",
+        choices=("normal", "reactions"),
+    )
 
 
 @dataclass(frozen=True)
@@ -325,11 +335,12 @@ class IGCB:
         check=in_range(0.0, 0.5),
     )
     neumann: str = key(
-        "projection",
+        "auto",
         "wall pressure gradient in (26): 'paper' rho (g - a_wall) . n (25), or 'projection' "
         "rho/dt (u*_g - v_wall^{n+1}) . n, which equals (25) for fluid that does not cross the wall "
-        "and pushes back fluid that does; 'auto': projection at walls and bodies with more than one "
-        "integration point per cell (under (25) their corners oscillate odd-even), (25) elsewhere",
+        "and pushes back fluid that does; 'auto': projection at the walls (under (25) their concave "
+        "corners oscillate), (25) at the bodies the fluid moves (there the projection reads u* off "
+        "the film a body lifts out of the water and throws it, turning the body)",
         choices=("auto", "projection", "paper"),
     )
     projection_velocity: str = key(

@@ -113,6 +113,10 @@ COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with 
 COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
 
 
+def _moment(r, f):
+    return float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))
+
+
 @dataclass
 class StepReport:
     phases: dict = field(default_factory=dict)
@@ -128,6 +132,8 @@ class Model:
         self.bodies = [b for b in bodies if not b.prescribed]  # those the fluid moves
         # the bodies' accelerations solved with the pressure (default) or lagged a step (the paper)
         self.implicit_bodies = coupling is None or coupling.scheme == "implicit"
+        # (37) from every reaction at its point (the paper), or the non-viscous ones by their normal part
+        self.normal_torque = coupling is not None and coupling.torque == "normal"
         self.c = c
         self.poisson_cfg = poisson_cfg
         self.boundary = boundary if boundary is not None and boundary.size else None
@@ -139,10 +145,10 @@ class Model:
             self.projection_at = None
         elif mode == "projection":
             self.projection_at = np.ones(self.boundary.size, dtype=np.bool_)
-        else:  # auto: where a part has more than one point per cell (see config.IGCB.neumann)
-            self.projection_at = np.zeros(self.boundary.size, dtype=np.bool_)
-            for part in self.boundary.parts:
-                self.projection_at[part.ips] = part.n_ip > 1
+        else:  # auto: at the walls, (25) at the bodies the fluid moves (see config.IGCB.neumann)
+            self.projection_at = np.ones(self.boundary.size, dtype=np.bool_)
+            for body in self.bodies:
+                self.projection_at[self.boundary.parts[body.part].ips] = False
             if not self.projection_at.any():
                 self.projection_at = None
         self.wall_fit = igcb is not None and igcb.projection_velocity == "wall"
@@ -157,6 +163,8 @@ class Model:
         self._timer = {}
         self.reset_caches()
         self.reaction = np.zeros((boundary.size if self.boundary else 0, 2))
+        self.reaction_viscous = np.zeros_like(self.reaction)  # the viscous part of this step's reactions
+        self.internal_torque = 0.0  # the moment the bodies do not take under the normal rule (37)
         if self.boundary:
             self.boundary.set_time(0.0)
         self.update_neighbours()
@@ -281,7 +289,8 @@ class Model:
         if self.boundary and c.nu > 0.0:
             wq = self.wpairs
             u_k = self.wall_velocity(P.u)
-            acc += wop.viscous(wq.start, wq.j, wq.f, self.boundary.w, u_k, P.u, P.m, c.nu, self.reaction)
+            acc += wop.viscous(wq.start, wq.j, wq.f, self.boundary.w, u_k, P.u, P.m, c.nu, self.reaction_viscous)
+            self.reaction += self.reaction_viscous
         return P.u + dt * (acc + c.g)
 
     def poisson_rhs(self, u_star, dt):
@@ -445,7 +454,7 @@ class Model:
                 if self.response[col] is None:
                     self.response[col], _ = self._solve(A, B @ q, unknown, None)
                 M[:, col] = -self.pressure_reactions(self.response[col], q)
-        visc = self.part_forces_from(self.reaction)
+        visc = self.part_forces_from(self.reaction, self.reaction_viscous)
         for n, body in enumerate(self.bodies):
             mass = (body.mass, body.mass, body.props.inertia)
             for dof in range(3):
@@ -564,15 +573,34 @@ class Model:
 
     def part_forces(self):
         """Force (fx, fy) and torque about the reference point of every wall/body this step."""
-        return self.part_forces_from(self.reaction)
+        forces = self.part_forces_from(self.reaction, self.reaction_viscous)
+        if self.normal_torque:
+            paper = self.part_forces_from(self.reaction, self.reaction, normal=False)
+            self.internal_torque = sum(a[2] - b[2] for a, b in zip(paper, forces))
+        return forces
 
-    def part_forces_from(self, reaction):
+    def part_forces_from(self, reaction, viscous=None, normal=None):
+        """(36)-(37) for each part. Under coupling.torque = 'normal' the moment on a body of the
+        reactions less their viscous part is that of their components along the normal of the
+        face holding each point's surface point s_k, at the face's midpoint: the moment of the
+        pressure over the mesh's surface by the midpoint rule, none on a polygon inscribed in a
+        circle. (The pair forces along x_ik carry tangential parts that cancel only on an ordered
+        support: the particles' disorder turns a round body.)"""
         B = self.boundary
+        normal = self.normal_torque if normal is None else normal
+        bodies = {b.part for b in self.bodies}
         out = []
-        for p in B.parts:
-            f = reaction[p.ips]
-            r = B.x[p.ips] - (p.ref0 + p.state.c)
-            out.append((f[:, 0].sum(), f[:, 1].sum(), float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))))
+        for n, p in enumerate(B.parts):
+            k = p.ips
+            f = reaction[k]
+            ref = p.ref0 + p.state.c
+            if normal and n in bodies:
+                fv = viscous[k] if viscous is not None else np.zeros_like(f)
+                fn = np.sum((f - fv) * B.face_n[k], axis=1)[:, None] * B.face_n[k]
+                torque = _moment(B.x[k] - ref, fv) + _moment(B.face_mid[k] - ref, fn)
+            else:
+                torque = _moment(B.x[k] - ref, f)
+            out.append((f[:, 0].sum(), f[:, 1].sum(), torque))
         return out
 
     def advance_bodies(self, dt):
@@ -596,6 +624,7 @@ class Model:
         """One step n -> n+1 of the fractional step method."""
         self._timer = {}
         self.reaction[:] = 0.0
+        self.reaction_viscous[:] = 0.0
         for body in self.bodies:
             body.hold(self.time)
         with self._phase("operators"):

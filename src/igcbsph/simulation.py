@@ -171,6 +171,7 @@ class RunStats:
     poisson_iterations: list = field(default_factory=list)
     status: str = "running"
     internal_force_max: float = 0.0  # largest |sum of the fluid's non-pairwise forces| of a step [N/m]
+    internal_torque_max: float = 0.0  # largest moment of a step the bodies do not take, coupling.torque [N]
 
 
 class Writers:
@@ -413,6 +414,7 @@ class Simulation:
             self.stats.phases[name] = self.stats.phases.get(name, 0.0) + v
         self.stats.poisson_iterations.append(report.poisson.iterations)
         self.stats.internal_force_max = max(self.stats.internal_force_max, float(np.linalg.norm(self.model.internal_force)))
+        self.stats.internal_torque_max = max(self.stats.internal_torque_max, abs(self.model.internal_torque))
 
     def _guard(self, model, k):
         """Non-finite values, particles out of the domain or too fast stop the run; a CFL number
@@ -467,5 +469,6 @@ class Simulation:
                 "dt_limits": self.limits,
                 # 0 with the symmetric gradient; isph.gradient = 'consistent' is not pairwise antisymmetric
                 "internal_force_max": self.stats.internal_force_max,
+                "internal_torque_max": self.stats.internal_torque_max,
             },
         )
