@@ -1,4 +1,4 @@
-"""Still water in a mesh tank (the walls issue): hydrostatic pressure, wall force, no penetration.
+"""Still water in a mesh tank: hydrostatic pressure, wall force, no penetration.
 
 Water 0.5 m wide and H = 0.3 m deep. The test runs l0 = 0.01 m (1,500 particles) instead of the
 example's 5 mm, at dt = 1e-3 s (CFL 0.25 h / sqrt(2 g H) = 1.1e-3 s), to the same thresholds.

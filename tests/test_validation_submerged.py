@@ -1,4 +1,4 @@
-"""A fixed cylinder (disk mesh) fully submerged in still water: Archimedes' force (walls issue).
+"""A fixed cylinder (disk mesh) fully submerged in still water: Archimedes' force.
 
 The test runs l0 = 0.01 m (the example: 5 mm) and averages the force over 1 <= t <= 1.5 s,
 after the start-up wave has died down.
