@@ -8,7 +8,7 @@ from . import meshes
 from .errors import CaseError
 from .motion import RigidState, place, point_kinematics, prescribed, rotation
 from .quadrature import integration_points
-from .surface import closest_points, inside, segments
+from .surface import closest_points, inside, nearest_segment, segments
 
 
 @dataclass
@@ -155,21 +155,14 @@ def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, r_
     return Part(name, mesh, ref0, no_slip, n_ip, np.asarray(surface_velocity, dtype=np.float64), motion, seg, all_seg)
 
 
-def faces_of(s, n, seg, chunk=2048):
-    """Midpoint and unit normal (oriented as n) of the segment nearest each surface point s."""
-    a, b = seg[:, 0], seg[:, 1]
+def faces_of(s, n, seg):
+    """Midpoint and unit normal (oriented as n) of the segment each surface point s lies on."""
+    face = nearest_segment(s, seg)
+    a, b = seg[face, 0], seg[face, 1]
     t = b - a
-    length2 = np.maximum(np.sum(t * t, axis=1), 1e-300)
-    face = np.empty(len(s), dtype=np.int64)
-    for lo in range(0, len(s), chunk):
-        q = s[lo : lo + chunk, None, :] - a[None]
-        u = np.clip(np.sum(q * t[None], axis=2) / length2, 0.0, 1.0)
-        gap = q - u[..., None] * t[None]
-        face[lo : lo + chunk] = np.argmin(np.sum(gap * gap, axis=2), axis=1)
-    mid = 0.5 * (a + b)[face]
-    normal = np.column_stack([-t[face, 1], t[face, 0]]) / np.sqrt(length2[face])[:, None]
+    normal = np.column_stack([-t[:, 1], t[:, 0]]) / np.linalg.norm(t, axis=1)[:, None]
     normal *= np.where(np.sum(normal * n, axis=1) < 0.0, -1.0, 1.0)[:, None]
-    return mid, normal
+    return 0.5 * (a + b), normal
 
 
 def assemble(parts, r_e) -> Boundary:

@@ -575,11 +575,16 @@ class Model:
         """Force (fx, fy) and torque about the reference point of every wall/body this step."""
         forces = self.part_forces_from(self.reaction, self.reaction_viscous)
         if self.normal_torque:
-            paper = self.part_forces_from(self.reaction, self.reaction, normal=False)
-            self.internal_torque = sum(a[2] - b[2] for a, b in zip(paper, forces))
+            # the moment of every reaction at its point (37), less what the bodies take
+            B = self.boundary
+            self.internal_torque = 0.0
+            for body in self.bodies:
+                p = B.parts[body.part]
+                r = B.x[p.ips] - (p.ref0 + p.state.c)
+                self.internal_torque += _moment(r, self.reaction[p.ips]) - forces[body.part][2]
         return forces
 
-    def part_forces_from(self, reaction, viscous=None, normal=None):
+    def part_forces_from(self, reaction, viscous=None):
         """(36)-(37) for each part. Under coupling.torque = 'normal' the moment on a body of the
         reactions less their viscous part is that of their components along the normal of the
         face holding each point's surface point s_k, at the face's midpoint: the moment of the
@@ -587,14 +592,13 @@ class Model:
         circle. (The pair forces along x_ik carry tangential parts that cancel only on an ordered
         support: the particles' disorder turns a round body.)"""
         B = self.boundary
-        normal = self.normal_torque if normal is None else normal
         bodies = {b.part for b in self.bodies}
         out = []
         for n, p in enumerate(B.parts):
             k = p.ips
             f = reaction[k]
             ref = p.ref0 + p.state.c
-            if normal and n in bodies:
+            if self.normal_torque and n in bodies:
                 fv = viscous[k] if viscous is not None else np.zeros_like(f)
                 fn = np.sum((f - fv) * B.face_n[k], axis=1)[:, None] * B.face_n[k]
                 torque = _moment(B.x[k] - ref, fv) + _moment(B.face_mid[k] - ref, fn)

@@ -70,6 +70,19 @@ def _to_segment(px, py, seg, j):
 
 
 @numba.njit(cache=True)
+def nearest_segment(x, seg):
+    """Index of the segment nearest each point (K,2): the face a surface point lies on."""
+    out = np.empty(len(x), dtype=np.int64)
+    for i in range(len(x)):
+        best = np.inf
+        for j in range(seg.shape[0]):
+            _, _, d2 = _to_segment(x[i, 0], x[i, 1], seg, j)
+            if d2 < best:
+                best, out[i] = d2, j
+    return out
+
+
+@numba.njit(cache=True)
 def _finish(i, px, py, sx, sy, d2, j, seg, s, n, dw):
     """Store s, d_w and the inward normal; on the surface use the edge's inward normal."""
     d = np.sqrt(d2)
