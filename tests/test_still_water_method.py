@@ -360,6 +360,72 @@ def test_still_water_at_water_viscosity_stays_still_on_the_defaults():
     assert surface.max() <= 0.5, f"surface moved {surface.max():.2f} l0"
 
 
+# water 0.8 m deep over a floor, periodic across 0.16 m, on the defaults but for the viscosity
+DEEP_FLOOR = """
+[case]
+name = "deep_floor"
+[fluid]
+spacing = 0.02
+viscosity = 1.0e-6
+[[fluid.region]]
+shape = "rectangle"
+lower = [0.0, 0.0]
+size = [0.16, 0.8]
+[[wall]]
+name = "floor"
+[wall.mesh]
+type = "box"
+lower = [0.0, -0.08]
+size = [0.16, 0.08]
+[domain]
+lower = [0.0, -0.2]
+upper = [0.16, 1.0]
+periodic = [true, false]
+[time]
+dt = 5.0e-4
+end = 4.0
+[output]
+every = 0.1
+"""
+
+
+@pytest.mark.slow
+def test_deep_still_water_over_a_periodic_floor_stays_still_on_the_defaults(tmp_path):
+    """The deepest still water of the set (0.8 m, the pressure level that drives the zero-order
+    mode highest) at nu = 1e-6, l0 = 0.02 instead of 0.01 and to 4 s instead of 20, for time.
+    The example's bounds from 2 s on: fastest 0.005 sqrt(g H), rms 0.001 sqrt(g H), mean pressure
+    error 0.5 % of rho g H, surface within 0.5 l0, and the kinetic energy over 3-4 s no larger
+    than over 2-3 s. Measured: fastest 2.6e-5 sqrt(g H), rms 4.2e-6 sqrt(g H), pressure error
+    0.027 %, surface 0.063 l0, kinetic energy 2.7e-9 J/m over 2-3 s and 7.2e-11 over 3-4 s (it
+    halves every 0.2 s); the regression bound on the fastest, 1e-4, is four times the figure.
+    At l0 = 0.01 over 20 s by hand: fastest 7.4e-7 sqrt(g H), kinetic energy 3.4e-13 J/m over
+    2-4 s and 1.9e-20 over 18-20 s, pressure error 0.012 % over 10-20 s, surface 0.062 l0
+    (README, still water)."""
+    path = tmp_path / "deep_floor.toml"
+    path.write_text(DEEP_FLOOR)
+    cfg = config.load(path, [])
+    model = build_model(cfg)
+    dt, l0, H, g = cfg.time.dt, 0.02, 0.8, 9.8
+    U = np.sqrt(g * H)
+    top = model.particles.x[:, 1] > H - l0
+    y0 = model.particles.x[top, 1].copy()
+    rows = []
+    while model.time < cfg.time.end - 1e-9:
+        model.advance(dt)
+        if model.time >= 2.0 - 1e-9 and model.step % 100 == 0:
+            P = model.particles
+            speed = np.linalg.norm(P.u, axis=1)
+            err = np.abs(P.p - 1000.0 * g * (H - P.x[:, 1])).mean() / (1000.0 * g * H)
+            rows.append((model.time, speed.max() / U, np.sqrt(np.mean(speed**2)) / U,
+                         0.5 * float(P.m @ speed**2), err, np.abs(P.x[top, 1] - y0).max() / l0))
+    t, fastest, rms, ke, err, surface = np.array(rows).T
+    assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
+    assert fastest.max() <= 1e-4, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
+    assert ke[t >= 3.0].mean() <= ke[t < 3.0].mean(), f"kinetic energy {ke[t < 3.0].mean():.2e} -> {ke[t >= 3.0].mean():.2e} J/m"
+    assert err.mean() <= 0.005, f"pressure error {err.mean():.2e} of rho g H"
+    assert surface.max() <= 0.5, f"surface moved {surface.max():.2f} l0"
+
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("dry, low, high", [("extrapolated", -1.0, -0.08), ("atmospheric", -0.04, 0.2), ("clipped", -0.04, 0.2)])
