@@ -317,11 +317,15 @@ STILL_WATER_METHOD = ["isph.alpha=0.05"]
 
 
 def still_tank(end, *overrides):
-    """The hydrostatic example at l0 = 0.01 and its dt = 5e-4, nu = 1e-6: per 0.05 s from 2 s on,
-    the fastest and rms speeds over sqrt(g H), the kinetic energy, the mean pressure error over
-    rho g H and the free surface's largest move in l0."""
+    """The hydrostatic example at l0 = 0.01 and its dt = 5e-4, nu = 1e-6, sampled by still_rows."""
     cfg, model = example_model("hydrostatic_tank.toml", "fluid.spacing=0.01", "fluid.viscosity=1e-6", *overrides)
-    dt, l0, H = cfg.time.dt, 0.01, 0.3
+    return still_rows(model, cfg.time.dt, end, l0=0.01, H=0.3)
+
+
+def still_rows(model, dt, end, l0, H):
+    """Step still water of depth H to `end`: per 100 steps from 2 s on, the fastest and rms
+    speeds over sqrt(g H), the kinetic energy, the mean pressure error over rho g H and the free
+    surface's largest move in l0."""
     U = np.sqrt(9.8 * H)
     top = model.particles.x[:, 1] > H - l0  # the surface row at the start
     y0 = model.particles.x[top, 1].copy()
@@ -404,21 +408,7 @@ def test_deep_still_water_over_a_periodic_floor_stays_still_on_the_defaults(tmp_
     path = tmp_path / "deep_floor.toml"
     path.write_text(DEEP_FLOOR)
     cfg = config.load(path, [])
-    model = build_model(cfg)
-    dt, l0, H, g = cfg.time.dt, 0.02, 0.8, 9.8
-    U = np.sqrt(g * H)
-    top = model.particles.x[:, 1] > H - l0
-    y0 = model.particles.x[top, 1].copy()
-    rows = []
-    while model.time < cfg.time.end - 1e-9:
-        model.advance(dt)
-        if model.time >= 2.0 - 1e-9 and model.step % 100 == 0:
-            P = model.particles
-            speed = np.linalg.norm(P.u, axis=1)
-            err = np.abs(P.p - 1000.0 * g * (H - P.x[:, 1])).mean() / (1000.0 * g * H)
-            rows.append((model.time, speed.max() / U, np.sqrt(np.mean(speed**2)) / U,
-                         0.5 * float(P.m @ speed**2), err, np.abs(P.x[top, 1] - y0).max() / l0))
-    t, fastest, rms, ke, err, surface = np.array(rows).T
+    t, fastest, rms, ke, err, surface = still_rows(build_model(cfg), cfg.time.dt, cfg.time.end, l0=0.02, H=0.8).T
     assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
     assert fastest.max() <= 1e-4, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
     assert ke[t >= 3.0].mean() <= ke[t < 3.0].mean(), f"kinetic energy {ke[t < 3.0].mean():.2e} -> {ke[t >= 3.0].mean():.2e} J/m"
