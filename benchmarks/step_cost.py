@@ -57,7 +57,7 @@ def child(args):
     import numpy as np
 
     from igcbsph import config
-    from igcbsph.simulation import build_model
+    from igcbsph.setup.build import build_model
 
     n = args.size
     nx = 200 if n == 16000 else int(round((n / 0.4) ** 0.5 * 1.0))

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 
 from igcbsph import config
-from igcbsph.simulation import build_model
-from igcbsph.surface import inside
+from igcbsph.setup.build import build_model
+from igcbsph.walls.surface import inside
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "igcbsph" / "examples"
 
@@ -25,8 +25,8 @@ def particles_inside_parts(model):
 def half_plane_lattice(l0=0.01, r_e=0.0365):
     """A square lattice over a wall at y = 0 (21 columns, 8 rows) with the quintic kernel's
     constants: (lattice, kernel, h, box)."""
-    from igcbsph.kernels import KERNEL_IDS, smoothing_length
-    from igcbsph.neighbours import Box
+    from igcbsph.fluid.kernels import KERNEL_IDS, smoothing_length
+    from igcbsph.fluid.neighbours import Box
 
     kernel = KERNEL_IDS["quintic"]
     box = Box(np.array([-1.0, -1.0]), np.array([2.0, 2.0]), np.zeros(2, dtype=np.bool_))

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from helpers import example_model, particles_inside_parts
-from igcbsph.bodies import mass_properties
-from igcbsph.meshes import box, disk
+from igcbsph.bodies.rigid import mass_properties
+from igcbsph.walls.meshes import box, disk
 
 
 @pytest.mark.parametrize("n_ip", [1, 4])
@@ -166,7 +166,7 @@ def test_pressure_turns_no_round_body(rule):
     (measured 3e-15 N m/m), against 1.1e-3 N m/m from every reaction at its point (the paper's
     (37), where the pair forces along x_ik carry tangential parts), which turns the body by the
     particles' disorder. Both rules give the body the same force."""
-    from igcbsph import wall_operators as wop
+    from igcbsph.walls import operators as wop
 
     cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.01", f"coupling.torque={rule}")
     P, B = model.particles, model.boundary

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from igcbsph.config import Region
-from igcbsph.output import read_pvd
-from igcbsph.particles import lattice
+from igcbsph.run.output import read_pvd
+from igcbsph.fluid.particles import lattice
 
 ROOT = Path(__file__).resolve().parents[1]
 DROP = ROOT / "examples" / "elliptical_drop.toml"

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from helpers import example_model
-from igcbsph.probes import Probes
+from igcbsph.run.probes import Probes
 
 DATA = Path(__file__).resolve().parent / "data" / "buchner2002_p1.csv"
 H, G, RHO = 0.6, 9.81, 1000.0  # the example's column height, gravity, density

@@ -4,7 +4,7 @@ import pytest
 
 from helpers import EXAMPLES
 from igcbsph import config
-from igcbsph.simulation import build_model
+from igcbsph.setup.build import build_model
 
 CASES = sorted(p.name for p in EXAMPLES.glob("*.toml"))
 

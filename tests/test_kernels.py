@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from igcbsph.kernels import KERNEL_IDS, SUPPORT, dwdr, smoothing_length, w
-from igcbsph.model import lattice_sum
+from igcbsph.fluid.kernels import KERNEL_IDS, SUPPORT, dwdr, smoothing_length, w
+from igcbsph.fluid.kernels import lattice_sum
 
 L0 = 0.01
 R_E = 3.3 * L0

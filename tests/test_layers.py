@@ -1,30 +1,116 @@
-"""Imports point down: physics and numerics never import the driver, the writers or the CLI."""
+"""Imports point down the layers, and no module of the package is imported inside a function.
+
+The layers, bottom to top: the errors, the case file, the fluid, the walls, the pressure
+system, the bodies, the model's step, the set-up, the driver and its writers, then the
+figures and the command line. A module may import from its own subpackage and from layers
+below it. An import of the package inside a function hides an upward import from a reader (and
+a cycle from Python until it runs); only the command line does it, so that `igcbsph defaults`
+and its error paths start without loading the numerics.
+"""
 
 import ast
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "igcbsph"
-TOP = {"cli", "simulation", "output", "plot"}  # the driver, the writers, the command line
+LAYERS = ["errors", "config", "fluid", "walls", "pressure", "bodies", "model", "setup", "run", "plot", "cli"]
+LAZY_ALLOWED = {"cli"}  # see the module docstring
 
 
-def imports_of(path):
+def layer_of(module):
+    """The layer of a dotted module name under igcbsph ('walls.ghosts' -> 'walls')."""
+    return module.split(".")[0]
+
+
+def module_name(path):
+    return ".".join(path.relative_to(SRC).with_suffix("").parts).removesuffix(".__init__").removesuffix("__init__")
+
+
+def package_imports(path):
+    """(imported module under igcbsph, line, inside a function) for every import of the package."""
     tree = ast.parse(path.read_text())
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.level == 1:
-            names.add((node.module or "").split(".")[0])
-            if not node.module:
-                names.update(a.name for a in node.names)
-    return names
+    here = module_name(path).split(".")
+    package = here if path.name == "__init__.py" else here[:-1]
+    found = []
+
+    def visit(node, in_function):
+        for child in ast.iter_child_nodes(node):
+            nested = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+            if isinstance(child, ast.ImportFrom):
+                if child.level:
+                    base = package[: len(package) - (child.level - 1)] if child.level > 1 else package
+                    target = [p for p in base if p] + ([child.module] if child.module else [])
+                    target = ".".join(target)
+                    if child.module:
+                        found.append((target, child.lineno, in_function))
+                    else:
+                        found.extend(((f"{target}.{a.name}" if target else a.name), child.lineno, in_function) for a in child.names)
+                elif child.module and child.module.split(".")[0] == "igcbsph":
+                    found.append((child.module.removeprefix("igcbsph").lstrip("."), child.lineno, in_function))
+            elif isinstance(child, ast.Import):
+                found.extend((a.name.removeprefix("igcbsph").lstrip("."), child.lineno, in_function)
+                             for a in child.names if a.name.split(".")[0] == "igcbsph")
+            visit(child, nested)
+
+    visit(tree, False)
+    return found
 
 
-def test_numerics_do_not_import_the_driver_the_writers_or_the_cli():
-    for path in SRC.glob("*.py"):
-        if path.stem in TOP or path.stem == "__init__":
+def modules():
+    return [p for p in SRC.rglob("*.py") if "__pycache__" not in p.parts]
+
+
+def test_every_module_belongs_to_a_layer():
+    for path in modules():
+        name = module_name(path)
+        if name:
+            assert layer_of(name) in LAYERS, f"{path.relative_to(SRC)} is in no layer of {LAYERS}"
+
+
+def test_imports_point_down_the_layers():
+    for path in modules():
+        name = module_name(path)
+        if not name:  # the package's own __init__ (the API) sits above everything
             continue
-        upward = imports_of(path) & TOP
-        assert not upward, f"{path.name} imports {sorted(upward)}"
+        rank = LAYERS.index(layer_of(name))
+        for target, line, _ in package_imports(path):
+            if target in ("", "__version__"):  # the version, from the package's top
+                continue
+            other = layer_of(target)
+            assert other in LAYERS, f"{path.relative_to(SRC)}:{line} imports {target}, in no layer"
+            assert LAYERS.index(other) <= rank, (
+                f"{path.relative_to(SRC)}:{line} ({layer_of(name)}) imports {target} ({other}), a layer above it")
 
 
-def test_the_writers_do_not_import_the_driver_or_the_cli():
-    assert not imports_of(SRC / "output.py") & {"cli", "simulation"}
+def test_no_package_import_inside_a_function():
+    for path in modules():
+        name = module_name(path)
+        if name and layer_of(name) in LAZY_ALLOWED:
+            continue
+        lazy = [(t, line) for t, line, inside in package_imports(path) if inside]
+        assert not lazy, f"{path.relative_to(SRC)} imports {lazy[0][0]} inside a function (line {lazy[0][1]})"
+
+
+def test_the_checker_sees_an_upward_and_a_lazy_import(tmp_path):
+    """The two rules above can fail: a module importing the driver inside a function trips both."""
+    global SRC
+    fake = tmp_path / "igcbsph"
+    (fake / "fluid").mkdir(parents=True)
+    (fake / "fluid" / "bad.py").write_text("def f():\n    from ..run import simulation\n")
+    saved, SRC = SRC, fake
+    try:
+        found = package_imports(fake / "fluid" / "bad.py")
+        assert found == [("run", 2, True)]
+        try:
+            test_imports_point_down_the_layers()
+        except AssertionError as exc:
+            assert "a layer above it" in str(exc)
+        else:
+            raise AssertionError("the upward import was not caught")
+        try:
+            test_no_package_import_inside_a_function()
+        except AssertionError as exc:
+            assert "inside a function" in str(exc)
+        else:
+            raise AssertionError("the import inside a function was not caught")
+    finally:
+        SRC = saved

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from igcbsph.errors import CaseError
-from igcbsph.meshes import (
+from igcbsph.walls.meshes import (
     Mesh,
     annulus,
     boundary_edges,

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from igcbsph.kernels import KERNEL_IDS, dwdr, smoothing_length, w
-from igcbsph.neighbours import Box, find_pairs
+from igcbsph.fluid.kernels import KERNEL_IDS, dwdr, smoothing_length, w
+from igcbsph.fluid.neighbours import Box, find_pairs
 
 KIND = KERNEL_IDS["quintic"]
 R_E = 0.1

@@ -16,9 +16,9 @@ there (measured 4.1e-2 relative at +-0.05 l0, quintic).
 import numpy as np
 import pytest
 
-from igcbsph import operators as op
-from igcbsph.kernels import KERNEL_IDS, dwdr, smoothing_length, w
-from igcbsph.neighbours import Box, find_pairs
+from igcbsph.fluid import operators as op
+from igcbsph.fluid.kernels import KERNEL_IDS, dwdr, smoothing_length, w
+from igcbsph.fluid.neighbours import Box, find_pairs
 
 L0 = 0.1
 RHO0 = 1000.0

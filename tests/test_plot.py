@@ -12,10 +12,11 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from igcbsph import config, plot  # noqa: E402
+from igcbsph import config  # noqa: E402
+from igcbsph import plot  # noqa: E402
 from igcbsph.errors import CaseError  # noqa: E402
-from igcbsph.output import read_pvd  # noqa: E402
-from igcbsph.simulation import Simulation  # noqa: E402
+from igcbsph.run.output import read_pvd  # noqa: E402
+from igcbsph.run.simulation import Simulation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "src" / "igcbsph" / "examples" / "submerged_body.toml"

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from igcbsph import operators as op
-from igcbsph import pressure
+from igcbsph.fluid import operators as op
+from igcbsph.pressure import solvers as pressure
 from igcbsph.config import Poisson
-from igcbsph.kernels import KERNEL_IDS, smoothing_length, w
-from igcbsph.neighbours import Box, find_pairs
+from igcbsph.fluid.kernels import KERNEL_IDS, smoothing_length, w
+from igcbsph.fluid.neighbours import Box, find_pairs
 
 L0 = 0.1
 RHO0 = 1000.0

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from igcbsph import config
-from igcbsph.output import read_pvd
-from igcbsph.probes import surface_on_line
-from igcbsph.simulation import Simulation
+from igcbsph.run.output import read_pvd
+from igcbsph.run.probes import surface_on_line
+from igcbsph.run.simulation import Simulation
 
 CASE = Path(__file__).resolve().parents[1] / "src" / "igcbsph" / "examples" / "hydrostatic_tank.toml"
 L0, H, RHO, G = 0.02, 0.3, 1000.0, 9.8
@@ -73,8 +73,8 @@ def test_surface_on_line_interpolates_the_first_crossing():
 def test_a_case_whose_only_probe_is_dry_reads_zero():
     """With no particle near any probe the sums have no pairs at all (a wall probe before the
     water arrives): the probe reads p = 0 and u = 0, not a failed division."""
-    from igcbsph.probes import Probes
-    from igcbsph.simulation import build_model
+    from igcbsph.run.probes import Probes
+    from igcbsph.setup.build import build_model
 
     cfg = config.load(CASE, [f"fluid.spacing={L0}", "probe=[{name = 'dry', position = [0.25, 0.45]}]"])
     (row,) = Probes(cfg.probe, L0).sample(build_model(cfg))

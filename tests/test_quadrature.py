@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from igcbsph.quadrature import integration_points, rule, shape_functions
+from igcbsph.walls.quadrature import integration_points, rule, shape_functions
 
 # A convex but non-affine quad (no two sides parallel), counter-clockwise.
 DISTORTED = np.array([[0.1, -0.2], [1.3, 0.1], [1.1, 1.4], [-0.2, 0.9]])

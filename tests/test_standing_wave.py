@@ -51,9 +51,9 @@ def test_the_wall_fit_does_not_extrapolate_a_film():
     and the sum is 16.8, so the row's noise in u* would reach the wall that many times over and,
     divided by dt, throw the film off. Such a row takes the Shepard value at the centre; one in
     between is a blend of the two."""
-    from igcbsph.ghosts import MLS, interpolation
+    from igcbsph.walls.ghosts import MLS, interpolation
     from igcbsph.model import WALL_FIT_CENTRE, FIT_GAIN
-    from igcbsph.neighbours import find_pairs
+    from igcbsph.fluid.neighbours import find_pairs
 
     l0, r_e = 0.01, 0.0365
     lattice, kernel, h, box = half_plane_lattice(l0, r_e)  # wall at y = 0

@@ -15,9 +15,10 @@ window in r_e where neither the sliding mode nor the first row's gravity mode gr
 import numpy as np
 import pytest
 
-from igcbsph import config, ghosts
-from igcbsph.kernels import KERNEL_IDS, dwdr, smoothing_length
-from igcbsph.simulation import build_model
+from igcbsph import config
+from igcbsph.walls import ghosts
+from igcbsph.fluid.kernels import KERNEL_IDS, dwdr, smoothing_length
+from igcbsph.setup.build import build_model
 
 from helpers import EXAMPLES, example_model, half_plane_lattice
 
@@ -471,7 +472,7 @@ def test_linear_ghosts_across_a_film_are_shepard():
     model's row is Shepard, non-negative and summing to one, and moves by 0.015. A ghost of
     a lattice filling the half-plane (spread 0.5 l0 and more) keeps its linear row."""
     from igcbsph.model import FIT_GAIN, FIT_SPREAD
-    from igcbsph.neighbours import find_pairs
+    from igcbsph.fluid.neighbours import find_pairs
 
     l0, r_e = 0.01, 0.0365
     lattice, kernel, h, box = half_plane_lattice(l0, r_e)

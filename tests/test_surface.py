@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from igcbsph.meshes import box, disk, tank
-from igcbsph.quadrature import integration_points
-from igcbsph.surface import (
+from igcbsph.walls.meshes import box, disk, tank
+from igcbsph.walls.quadrature import integration_points
+from igcbsph.walls.surface import (
     closest_points,
     closest_points_brute,
     fluid_facing_segments,

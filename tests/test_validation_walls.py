@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from igcbsph import config
-from igcbsph.kernels import w
-from igcbsph.simulation import build_model
-from igcbsph.surface import inside
+from igcbsph.fluid.kernels import w
+from igcbsph.setup.build import build_model
+from igcbsph.walls.surface import inside
 from reference_data import GHIA_RE100_U, GHIA_RE100_V, MARTIN_MOYCE_N2_2
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "igcbsph" / "examples"

@@ -14,10 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from igcbsph import checkpoint, cli, config
+from igcbsph.run import checkpoint
+from igcbsph import cli
+from igcbsph import config
 from igcbsph.errors import CaseError
-from igcbsph.progress import Progress
-from igcbsph.simulation import Simulation
+from igcbsph.run.progress import Progress
+from igcbsph.run.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "src" / "igcbsph" / "examples" / "cylinder_drop.toml"

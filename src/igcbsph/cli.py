@@ -75,7 +75,8 @@ def load_case(args):
 
 
 def cmd_check(args):
-    from .simulation import build_model, check_time_step, check_wall_condition, time_step_limits
+    from .setup.build import build_model
+    from .setup.checks import check_time_step, check_wall_condition, time_step_limits
 
     cfg = load_case(args)
     model = build_model(cfg)
@@ -124,7 +125,7 @@ def prepare_out(out: Path, overwrite: bool):
 
 
 def cmd_run(args):
-    from .simulation import Simulation
+    from .run.simulation import Simulation
 
     cfg = load_case(args)
     if args.max_wall_time is not None and args.max_wall_time <= 0:

@@ -6,15 +6,18 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from . import ghosts
-from . import operators as op
-from . import wall_operators as wop
-from . import pressure
 from .errors import RunFailure
-from .ghosts import GHOST_IDS, HYBRID
-from .kernels import KERNEL_IDS, dwdr, smoothing_length, w
-from .neighbours import Box, find_pairs
-from .particles import Particles
+from .fluid import operators as op
+from .fluid.kernels import w
+from .fluid.neighbours import Box, find_pairs
+from .fluid.particles import Particles
+from .fluid.shifting import shift
+from .pressure import solvers as pressure
+from .walls import ghosts
+from .walls import operators as wop
+from .walls.boundary import overlapping
+from .walls.ghosts import GHOST_IDS, HYBRID
+from .walls.keep_out import keep_out
 
 
 @dataclass(frozen=True)
@@ -47,54 +50,6 @@ class Constants:
     @property
     def w0(self):
         return float(w(0.0, self.h, self.kernel))
-
-
-def lattice_distances(l0, r_e):
-    """Distances r < r_e from a particle to the points of an infinite square lattice (itself: 0)."""
-    n = int(np.ceil(r_e / l0))
-    g = np.arange(-n, n + 1) * l0
-    X, Y = np.meshgrid(g, g)
-    r = np.hypot(X, Y).ravel()
-    return r[r < r_e]
-
-
-def lattice_sum(l0, rho0, r_e, h, kernel, what="w"):
-    """sum_j m_j W_ij (what='w', the density (13)) or -sum_j m_j W'_ij/r_ij (what='f') over an
-    infinite square lattice of spacing l0 around a particle."""
-    r = lattice_distances(l0, r_e)
-    if what == "w":
-        return rho0 * l0 * l0 * sum(w(float(q), h, kernel) for q in r)
-    return -rho0 * l0 * l0 * sum(dwdr(float(q), h, kernel) / q for q in r if q > 0)
-
-
-def constants_from(cfg) -> Constants:
-    kernel = KERNEL_IDS[cfg.kernel.type]
-    l0 = cfg.fluid.spacing
-    r_e = cfg.kernel.radius * l0
-    h = smoothing_length(kernel, r_e)
-    rho0 = cfg.fluid.density
-    rho_ref = lattice_sum(l0, rho0, r_e, h, kernel) if cfg.isph.reference_density == "lattice" else rho0
-    d = cfg.domain
-    box = Box(
-        lower=np.array(d.lower, dtype=np.float64),
-        length=np.array(d.upper, dtype=np.float64) - np.array(d.lower, dtype=np.float64),
-        periodic=np.array(d.periodic, dtype=np.bool_),
-    )
-    return Constants(
-        l0=l0, rho0=rho0, nu=cfg.fluid.viscosity, g=np.array(cfg.physics.gravity, dtype=np.float64),
-        alpha=cfg.isph.alpha, beta=cfg.isph.beta, kernel=kernel, r_e=r_e, h=h, rho_ref=rho_ref,
-        alpha_compression_near_surface=cfg.isph.alpha_surface == "compression", box=box,
-        shifting=cfg.shifting.coefficient if cfg.shifting.enabled else 0.0,
-        surface_mirror=cfg.isph.surface_pressure == "mirror",
-        lattice_f_sum=lattice_sum(l0, rho0, r_e, h, kernel, "f"),
-        kernel_volume=lattice_sum(l0, 1.0, r_e, h, kernel),
-        consistent_gradient=cfg.isph.gradient == "consistent",
-        shifting_diffusion=cfg.shifting.diffusion if cfg.shifting.form == "constant" else 0.0,
-        shifting_band=cfg.shifting.near_surface == "band",
-        shifting_taylor=cfg.shifting.velocity == "taylor",
-        shifting_peak=cfg.shifting.form == "peak",
-        surface_neighbours=cfg.isph.surface_neighbours * (len(lattice_distances(1.0, cfg.kernel.radius)) - 1) if cfg.isph.beta > 0 else 0.0,
-    )
 
 
 WALL_FIT_CENTRE = 0.75  # in l0: where u* is fitted for its value at the wall (projection condition)
@@ -554,8 +509,6 @@ class Model:
         P.x = P.x + dt * P.u
         self.wrap_periodic()
         if self.boundary and self.wall_gap > 0.0:
-            from .impermeability import keep_out
-
             self.kept_out = keep_out(self, x_old, dt, self.wall_gap)
 
     def wrap_periodic(self):
@@ -566,8 +519,6 @@ class Model:
 
     def shift(self, dt):
         """Particle shifting (Lind et al. 2012): dr = -A h U dt grad C_i, values Taylor-corrected."""
-        from .shifting import shift
-
         with self._phase("operators"):
             shift(self, dt)
 
@@ -617,8 +568,6 @@ class Model:
     def check_overlap(self):
         if not self.bodies:
             return
-        from .boundary import overlapping
-
         hit = overlapping(self.boundary)
         if hit:
             raise RunFailure(f"body '{hit[0]}' overlaps '{hit[1]}' (contact is not modelled)")

@@ -10,7 +10,7 @@ import meshio
 import numpy as np
 
 from .errors import CaseError
-from .output import read_pvd
+from .run.output import read_pvd
 
 PAPER_TIMES = (0.5, 1.0, 1.5, 2.0)  # Fig. 3: four snapshots 0.5 s apart
 MESH_SERIES = {"walls": ("0.85", "0.6"), "bodies": ("0.7", "0.45")}  # face, edge grey

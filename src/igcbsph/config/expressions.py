@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .errors import CaseError
+from ..errors import CaseError
 
 _NAMES = {
     name: getattr(np, name)

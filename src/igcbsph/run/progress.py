@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from .schema import to_dict
+from ..config.schema import to_dict
 
 
 class RunLog:

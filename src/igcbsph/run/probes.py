@@ -12,7 +12,7 @@ start, one wet to its end reads its end.
 
 import numpy as np
 
-from .neighbours import find_pairs
+from ..fluid.neighbours import find_pairs
 
 LEVEL = 0.5  # K at the free surface
 

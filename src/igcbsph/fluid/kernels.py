@@ -3,6 +3,7 @@
 import math
 
 import numba
+import numpy as np
 
 QUINTIC, WENDLAND2, CUBIC = 0, 1, 2
 KERNEL_IDS = {"quintic": QUINTIC, "wendland2": WENDLAND2, "cubic": CUBIC}
@@ -67,3 +68,21 @@ def dwdr(r, h, kind):
     if q < 1.0:
         return sigma * (-3.0 * q + 2.25 * q * q)
     return -sigma * 0.75 * (2.0 - q) ** 2
+
+
+def lattice_distances(l0, r_e):
+    """Distances r < r_e from a particle to the points of an infinite square lattice (itself: 0)."""
+    n = int(np.ceil(r_e / l0))
+    g = np.arange(-n, n + 1) * l0
+    X, Y = np.meshgrid(g, g)
+    r = np.hypot(X, Y).ravel()
+    return r[r < r_e]
+
+
+def lattice_sum(l0, rho0, r_e, h, kernel, what="w"):
+    """sum_j m_j W_ij (what='w', the density (13)) or -sum_j m_j W'_ij/r_ij (what='f') over an
+    infinite square lattice of spacing l0 around a particle."""
+    r = lattice_distances(l0, r_e)
+    if what == "w":
+        return rho0 * l0 * l0 * sum(w(float(q), h, kernel) for q in r)
+    return -rho0 * l0 * l0 * sum(dwdr(float(q), h, kernel) / q for q in r if q > 0)

@@ -6,7 +6,7 @@ import types
 import typing
 from dataclasses import MISSING, field
 
-from .errors import CaseError
+from ..errors import CaseError
 
 REQUIRED = MISSING
 

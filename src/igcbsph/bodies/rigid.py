@@ -4,8 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .motion import RigidState
-from .quadrature import integration_points
+from ..walls.motion import RigidState
+from ..walls.quadrature import integration_points
 
 
 @dataclass

@@ -6,10 +6,10 @@ of the lattice stays in place; they start the run at rest.
 
 import numpy as np
 
-from . import operators as op
-from . import wall_operators as wop
-from .neighbours import find_pairs
-from .surface import inside
+from ..fluid import operators as op
+from ..fluid.neighbours import find_pairs
+from ..walls import operators as wop
+from ..walls.surface import inside
 
 
 def kernel_sum_gradient(model):

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CaseError
+from ..errors import CaseError
 from .expressions import evaluate
-from .schema import build, each, in_range, key, non_negative, positive
+from .schema import build, commented, each, in_range, key, non_negative, positive
 
 Vec2 = tuple[float, float]
 Expr = float | str
@@ -443,8 +443,6 @@ def load(path, overrides=()) -> Config:
 
 
 def defaults_text() -> str:
-    from .schema import commented
-
     head = "# igcbsph case file: every key with its default. SI units throughout.\n"
     examples = {"time.dt": 5.0e-4, "time.end": 1.0, "output.every": 0.05}
     return head + commented(Config, examples=examples) + "\n"

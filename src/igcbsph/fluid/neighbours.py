@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .errors import RunFailure
+from ..errors import RunFailure
 from .kernels import dwdr, w
 
 

@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .expressions import evaluate
+from ..config.expressions import evaluate
 
 
 @dataclass

@@ -1,166 +1,30 @@
 """The driver: builds the model from the case, runs it to the end time, and calls the writers."""
 
 import copy
-import math
 import signal
 import sys
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
+from ..config.schema import to_dict
+from ..errors import CaseError, RunFailure
+from ..model import Model
+from ..setup.build import build_model
+from ..setup.checks import (
+    check_inside_domain,
+    check_time_step,
+    check_wall_condition,
+    time_step_limits,
+)
+from ..walls.motion import place
 from . import checkpoint
-from .boundary import assemble, bodies_from_config, covered, walls_from_config
-from .container import fills_container
-from .errors import CaseError, RunFailure
-from .model import Model, constants_from
 from .output import CsvLog, SnapshotSeries, particle_cells, write_json
-from .particles import from_regions
 from .probes import Probes
 from .progress import Progress, RunLog
-from .relax import free_surface_of_lattice, relax
-from .schema import to_dict
-
-
-def build_model(cfg, relaxation=True) -> Model:
-    """Particles on their lattice, walls and bodies as integration points, and the model.
-
-    relaxation=False skips the set-up relaxation (a resumed run replaces the particles anyway).
-    """
-    check_regions_in_tanks(cfg)
-    c = constants_from(cfg)
-    check_periodic_lengths(cfg, c.r_e)
-    particles = from_regions(cfg.fluid.region, cfg.fluid.spacing, cfg.fluid.density)
-    check_inside_domain(particles.x, cfg, "at set-up")
-    wall_parts = walls_from_config(cfg, c.l0, c.r_e)
-    body_parts, bodies = bodies_from_config(cfg, c.l0, c.r_e, len(wall_parts))
-    parts = wall_parts + body_parts
-    removed = 0
-    lattice_x, lattice_m = particles.x, particles.m
-    if parts:
-        # Walls take the lattice points inside or within l0/2 of them. A body takes only those
-        # inside it, so that the water it displaces is close to its own area: the l0/2 ring
-        # around a cylinder of radius 10 l0 is 16 particles more, a void that the surface test
-        # reads as free surface and that closes only over seconds, while buoyancy sees it (held
-        # neutral cylinder, l0 = 0.005: +0.26 % of its weight at 1 s; with this rule within
-        # 0.08 % from 0.2 s on). The set-up relaxation pushes the particles near the body off it.
-        hit = covered(particles.x, wall_parts, c.l0) | covered(particles.x, body_parts, c.l0, margin=0.0)
-        removed = int(hit.sum())
-        particles = particles.subset(~hit)
-        if particles.n == 0:
-            raise CaseError("every fluid particle lies inside a wall or body: check fluid.region against them")
-    boundary = assemble(parts, c.r_e) if parts else None
-    if boundary is not None and bodies:
-        from .boundary import overlapping
-
-        pair = overlapping(boundary)
-        if pair:
-            raise CaseError(f"body '{pair[0]}' overlaps '{pair[1]}' at the start")
-    filled = c.beta > 0.0 and fills_container(particles.x, parts, c.box, c.l0)
-    if filled:
-        c = replace(c, beta=0.0, surface_neighbours=0.0)  # no free surface anywhere
-    model = Model(particles, c, cfg.poisson, boundary, cfg.igcb, bodies, cfg.coupling)
-    model.fills_container = filled
-    if relaxation and boundary is not None and cfg.fluid.relaxation_steps > 0 and removed > 0:
-        frozen = free_surface_of_lattice(lattice_x, lattice_m, boundary, c)[~hit]
-        relax(model, frozen, cfg.fluid.relaxation_steps)
-    model.removed_at_setup = removed
-    return model
-
-
-def check_periodic_lengths(cfg, r_e):
-    """A periodic length under 2 r_e would put a neighbour and its own image both in reach,
-    and the search keeps one image only: the kernel sums would be short."""
-    for axis, name in enumerate("xy"):
-        length = cfg.domain.upper[axis] - cfg.domain.lower[axis]
-        if cfg.domain.periodic[axis] and length < 2.0 * r_e:
-            raise CaseError(
-                f"domain: periodic in {name} over {length:g} m, shorter than 2 r_e = {2.0 * r_e:g} m "
-                "(a neighbour and its periodic image would both be in reach)"
-            )
-
-
-def check_inside_domain(x, cfg, when):
-    lo = np.array(cfg.domain.lower)
-    hi = np.array(cfg.domain.upper)
-    out = np.any((x < lo) | (x > hi), axis=1)
-    if out.any():
-        k = int(np.argmax(out))
-        msg = (f"particle {k} at ({x[k, 0]:.4g}, {x[k, 1]:.4g}) is outside the domain "
-               f"({lo[0]:g}, {lo[1]:g})-({hi[0]:g}, {hi[1]:g})")
-        if when == "at set-up":
-            raise CaseError(f"fluid.region: {msg} at set-up")
-        raise RunFailure(msg)
-
-
-def time_step_limits(cfg, model) -> dict:
-    """CFL and viscous limits of dt (Cummins & Rudman 1999; Morris et al. 1997).
-
-    The velocity scale U is time.velocity_scale, or else the larger of the fastest initial
-    particle and the long-wave speed sqrt(g H) over the fluid's height H.
-    """
-    c = model.c
-    u = cfg.time.velocity_scale
-    if u == 0.0:
-        x = model.particles.x
-        depth = float(x[:, 1].max() - x[:, 1].min()) + c.l0 if len(x) else 0.0
-        u = max(float(np.linalg.norm(model.particles.u, axis=1).max(initial=0.0)), math.sqrt(np.linalg.norm(c.g) * depth))
-    cfl = 0.25 * c.h / u if u > 0 else math.inf
-    visc = 0.125 * c.h**2 / c.nu if c.nu > 0 else math.inf
-    return {"velocity_scale": u, "cfl": cfl, "viscous": visc}
-
-
-def check_time_step(cfg, limits, log):
-    """time.dt against the limits: an error, or with time.limits = 'warn' a warning."""
-    for name, what in (("cfl", "CFL limit 0.25 h / U"), ("viscous", "viscous limit 0.125 h^2 / nu")):
-        if cfg.time.dt > limits[name]:
-            msg = (f"time.dt = {cfg.time.dt:g} s exceeds the {what} = {limits[name]:.3g} s"
-                   + (f" (U = {limits['velocity_scale']:.3g} m/s)" if name == "cfl" else ""))
-            if cfg.time.limits == "error":
-                raise CaseError(f"{msg}; lower dt, or set time.limits = 'warn' to proceed")
-            log.warning(msg)
-
-
-def check_wall_condition(cfg, log):
-    """2x2 Gauss points under the paper's (25) oscillate odd-even at concave corners (the wall
-    part of (18) then overshoots the lattice there by 2.3 %); the projection form settles."""
-    if cfg.igcb.neumann != "paper":
-        return
-    for where, parts in (("wall", cfg.wall), ("body", cfg.body)):
-        for k, part in enumerate(parts):
-            if part.integration_points > 1:
-                log.warning(
-                    f"{where}.{k} ('{part.name}'): {part.integration_points} integration points with "
-                    "igcb.neumann = 'paper' can oscillate odd-even at corners and blow up; "
-                    "igcb.neumann = 'auto' (the default) or 'projection' does not"
-                )
-                return
-
-
-def check_regions_in_tanks(cfg):
-    """Every fluid region lies inside every tank wall (its inside, up to its top if open)."""
-    for w in cfg.wall:
-        if w.mesh.type != "tank":
-            continue
-        lo = np.array(w.mesh.lower)
-        hi = lo + np.array(w.mesh.size)
-        if not w.mesh.closed_top:
-            hi[1] = math.inf
-        for k, r in enumerate(cfg.fluid.region):
-            if r.shape == "rectangle":
-                a, b = np.array(r.lower), np.array(r.lower) + np.array(r.size)
-            else:
-                a, b = np.array(r.center) - r.radius, np.array(r.center) + r.radius
-            tol = 1e-9 * max(1.0, float(np.abs(hi[np.isfinite(hi)]).max()))
-            if np.any(a < lo - tol) or np.any(b > hi + tol):
-                raise CaseError(
-                    f"fluid.region[{k}]: ({a[0]:g}, {a[1]:g})-({b[0]:g}, {b[1]:g}) reaches outside the tank "
-                    f"'{w.name}' (inside ({lo[0]:g}, {lo[1]:g})-({hi[0]:g}, {hi[1]:g}))"
-                )
-
-
 
 
 @dataclass
@@ -226,8 +90,6 @@ class Writers:
 
     def _meshes(self, series, model, part_ids, t):
         """The cells of the given parts where they are now, with the integration-point pressure."""
-        from .motion import place
-
         B = model.boundary
         p_wall = getattr(model, "p_wall", np.zeros(B.size))
         pts, cells, pressure = [], [], []

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CaseError
+from ..errors import CaseError
 
 VERSION = 1
 NAME = "checkpoint.npz"

@@ -1,0 +1,16 @@
+"""The case file: its schema, read once into frozen typed tables (load) and printed with its defaults."""
+
+from .case import (
+    IGCB,
+    Body,
+    Config,
+    Coupling,
+    Poisson,
+    Region,
+    apply_override,
+    defaults_text,
+    load,
+    parse_value,
+)
+
+__all__ = ["IGCB", "Body", "Config", "Coupling", "Poisson", "Region", "apply_override", "defaults_text", "load", "parse_value"]

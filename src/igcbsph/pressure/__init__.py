@@ -1,0 +1,1 @@
+"""The pressure Poisson system (4): its assembly and its solvers."""

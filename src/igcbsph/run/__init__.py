@@ -1,0 +1,1 @@
+"""Running a model: the driver, writers, checkpoints, probes and progress."""

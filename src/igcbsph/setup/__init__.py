@@ -1,0 +1,1 @@
+"""From the case to a model ready to step: particles, parts, bodies, constants, set-up relaxation."""
