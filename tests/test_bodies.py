@@ -73,7 +73,7 @@ def test_set_up_removes_what_a_body_or_a_wall_covers(example, is_body):
 def momentum(model):
     P = model.particles
     total = (P.m[:, None] * P.u).sum(axis=0)
-    for b in model.bodies:
+    for b in model.dynamic_bodies:
         total = total + b.mass * b.v
     return total
 
@@ -90,7 +90,7 @@ def momentum_steps(cfg, model, steps):
     tank) and the round-off scale of the two."""
     g = np.array(cfg.physics.gravity)
     dt = cfg.time.dt
-    weight = model.particles.m.sum() * g + sum(b.mass * g for b in model.bodies)
+    weight = model.particles.m.sum() * g + sum(b.mass * g for b in model.dynamic_bodies)
     for _ in range(steps):
         before = momentum(model)
         model.advance(dt)
@@ -178,7 +178,7 @@ def test_pressure_turns_no_round_body(rule):
     reaction = np.zeros((B.size, 2))
     wq = model.wpairs
     wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, p_k, p, P.rho, P.m, reaction)
-    fx, fy, moment = model.part_forces_from(reaction)[model.bodies[0].part]
+    fx, fy, moment = model.part_forces_from(reaction)[model.dynamic_bodies[0].part]
     weight = cfg.fluid.density * 9.8 * math.pi * 0.05**2  # the buoyancy, for scale
     assert 0.9 < fy / weight < 1.1
     if rule == "normal":
@@ -193,7 +193,7 @@ def test_auto_takes_the_projection_at_walls_and_25_at_bodies():
     cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02")
     B = model.boundary
     body = np.zeros(B.size, dtype=bool)
-    body[B.parts[model.bodies[0].part].ips] = True
+    body[B.parts[model.dynamic_bodies[0].part].ips] = True
     assert model.projection_at[~body].all() and not model.projection_at[body].any()
 
 
@@ -203,7 +203,7 @@ def released(density, end, *sets, l0=0.01, dt=0.001):
     cfg, model = example_model("submerged_body.toml", f"fluid.spacing={l0}", f"time.dt={dt}",
                                f"body.0.density={density}", *sets)
     inside, moved, turned = 0, 0.0, 0.0
-    body = model.bodies[0]
+    body = model.dynamic_bodies[0]
     while model.time < end - 1e-9:
         model.advance(cfg.time.dt)
         moved = max(moved, float(np.linalg.norm(body.x - body.props.centroid)))
@@ -221,7 +221,7 @@ def test_heavy_body_sinks_and_light_body_rises(density, direction):
     more than half that distance, straight up or down, with no fluid particle entering it."""
     end = 0.25
     model, inside, _, _ = released(density, end, "body.0.release=0")
-    body = model.bodies[0]
+    body = model.dynamic_bodies[0]
     dy = body.x[1] - body.props.centroid[1]
     accel = abs(1000.0 - density) * 9.8 / (density + 1000.0)
     assert direction * dy > 0.5 * 0.5 * accel * end**2
@@ -240,7 +240,7 @@ def test_neutrally_buoyant_cylinder_stays():
     Neumann form at the body do not change it (hybrid ghosts, (25) at the body: the same to 0.002
     l0 by 1 s). Staying within 0.1 l0 for 2 s needs the force right to about 0.005 %."""
     model, inside, moved, turned = released(1000.0, 2.5, l0=0.005, dt=5.0e-4)
-    assert model.bodies[0].release == 0.5
+    assert model.dynamic_bodies[0].release == 0.5
     assert moved < 0.1 * 0.005, f"moved {moved / 0.005:.3f} l0"
     assert np.degrees(turned) < 0.1, f"turned {np.degrees(turned):.3f} deg"
     assert inside == 0
@@ -250,7 +250,7 @@ def test_neutrally_buoyant_cylinder_stays():
 def paper_case():
     """The paper's case, coarse (l0 = 0.01 m) and short (0.6 s)."""
     cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.01", "time.dt=0.001")
-    n0, body = model.particles.n, model.bodies[0]
+    n0, body = model.particles.n, model.dynamic_bodies[0]
     mass0 = body.mass
     y, inside = [], 0
     while model.time < 0.6 - 1e-9:
@@ -265,7 +265,7 @@ def paper_case():
 def test_paper_case_sinks_then_turns_back(paper_case):
     """The cylinder falls in deeper than its radius, is stopped by buoyancy and starts back up;
     the particle count and the body's mass do not change."""
-    y, body = paper_case["y"], paper_case["model"].bodies[0]
+    y, body = paper_case["y"], paper_case["model"].dynamic_bodies[0]
     lowest = int(np.argmin(y))
     assert y[lowest] < body.props.centroid[1] - 0.05
     assert 0 < lowest < len(y) - 1 and y[-1] > y[lowest] + 0.005
@@ -284,7 +284,7 @@ def test_a_held_body_stays_until_its_release_then_moves():
     rho_f pi R^2, slower than buoyancy without added mass allows."""
     cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.02", "time.dt=0.001",
                                "body.0.density=2000.0", "body.0.release=0.05")
-    body = model.bodies[0]
+    body = model.dynamic_bodies[0]
     x0 = body.x.copy()
     while model.time < 0.05 - 1e-9:
         model.advance(cfg.time.dt)
@@ -306,7 +306,7 @@ def test_coupling_that_does_not_converge_on_kept_responses_solves_them_afresh(mo
 
     def trajectory(*overrides):
         cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", *overrides)
-        body = model.bodies[0]
+        body = model.dynamic_bodies[0]
         body.v[1] = -1.0  # into the water from the first step
         for _ in range(60):
             model.advance(cfg.time.dt)
@@ -345,7 +345,7 @@ def test_paper_case_stays_mirror_symmetric():
     x = model.particles.x
     asymmetry = np.abs(x[:, 0] - (0.8 - x[i, 0])).max() + np.abs(x[:, 1] - x[i, 1]).max()
     assert asymmetry < 1e-9, f"{asymmetry:.2e} m"
-    assert abs(model.bodies[0].theta) < 1e-9
+    assert abs(model.dynamic_bodies[0].theta) < 1e-9
 
 
 def test_a_drop_on_a_wall_takes_zero_pressure():
@@ -371,7 +371,7 @@ def film_case():
     on the body in one step after 0.5 s, in its weights, and the body's largest rotation and
     sideways drift (in l0)."""
     cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", "fluid.viscosity=1e-6")
-    body = model.bodies[0]
+    body = model.dynamic_bodies[0]
     fastest, sparse, kick, turn, drift = [0.0, 0.0], 0, 0.0, 0.0, 0.0
     while model.time < 1.3 - 1e-9:
         v = body.v.copy()

@@ -142,7 +142,7 @@ def test_wall_projection_lets_a_cylinder_rise_out_of_the_water():
         "cylinder_drop.toml", "fluid.spacing=0.01", "fluid.viscosity=1e-6", "kernel.radius=3.65",
         "igcb.neumann=projection", "igcb.projection_velocity=wall",
     )
-    body = model.bodies[0]
+    body = model.dynamic_bodies[0]
     R, surface = 0.05, 0.5
     mass = body.density * np.pi * R**2
     highest, kick = -np.inf, 0.0

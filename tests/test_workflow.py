@@ -50,7 +50,8 @@ def resume(out, *extra, end):
 
 def final_state(out):
     with np.load(out / checkpoint.NAME) as f:
-        return {k: f[k] for k in ("step", "x", "u", "p", "m", "body0_x", "body0_v")}
+        # every part's rigid state (the body's among them: one state per body)
+        return {k: f[k] for k in f.files if k in ("step", "x", "u", "p", "m") or k.startswith("part")}
 
 
 def assert_same_run(a, b):

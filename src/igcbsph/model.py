@@ -83,8 +83,8 @@ class Model:
 
     def __init__(self, particles: Particles, c: Constants, poisson_cfg, boundary=None, igcb=None, bodies=(), coupling=None):
         self.particles = particles
-        self.all_bodies = list(bodies)
-        self.bodies = [b for b in bodies if not b.prescribed]  # those the fluid moves
+        self.bodies = list(bodies)
+        self.dynamic_bodies = [b for b in bodies if not b.prescribed]  # those the fluid moves
         # the bodies' accelerations solved with the pressure (default) or lagged a step (the paper)
         self.implicit_bodies = coupling is None or coupling.scheme == "implicit"
         # (37) from every reaction at its point (the paper), or the non-viscous ones by their normal part
@@ -102,7 +102,7 @@ class Model:
             self.projection_at = np.ones(self.boundary.size, dtype=np.bool_)
         else:  # auto: at the walls, (25) at the bodies the fluid moves (see config.IGCB.neumann)
             self.projection_at = np.ones(self.boundary.size, dtype=np.bool_)
-            for body in self.bodies:
+            for body in self.dynamic_bodies:
                 self.projection_at[self.boundary.parts[body.part].ips] = False
             if not self.projection_at.any():
                 self.projection_at = None
@@ -283,7 +283,7 @@ class Model:
         mirror = c.surface_mirror and P.surface.any()
         unknown = ~self.sparse if mirror else ~P.surface
         pinned = not P.surface.any()
-        coupled = self.implicit_bodies and self.bodies
+        coupled = self.implicit_bodies and self.dynamic_bodies
         with self._phase("poisson_assembly"):
             # closed fluid: all rows are assembled, the pinned particle's row closes the level below
             A, local = pressure.fluid_matrix(q, P.m, unknown)
@@ -353,7 +353,7 @@ class Model:
 
     def free_body_acceleration(self, zero=False, z=None):
         """Set the free bodies' (ax, ay, alpha): to zero, or to z (3 per body, held ones 0)."""
-        for n, body in enumerate(self.bodies):
+        for n, body in enumerate(self.dynamic_bodies):
             part = self.boundary.parts[body.part]
             a = np.zeros(3) if zero else z[3 * n : 3 * n + 3]
             part.state.a = a[:2].copy()
@@ -376,7 +376,7 @@ class Model:
         COUPLING_ITERATIONS, the responses are solved afresh, which makes z exact.
         """
         Bd, c, P = self.boundary, self.c, self.particles
-        nz = 3 * len(self.bodies)
+        nz = 3 * len(self.dynamic_bodies)
         fresh = (
             self.response_age >= self.poisson_cfg.preconditioner_reuse
             or len(self.response) != nz
@@ -393,7 +393,7 @@ class Model:
         M = np.zeros((nz, nz))
         rhs = np.zeros(nz)
         offsets = []
-        for n, body in enumerate(self.bodies):
+        for n, body in enumerate(self.dynamic_bodies):
             part = Bd.parts[body.part]
             k = part.ips
             r = Bd.s[k] - (part.ref0 + part.state.c)
@@ -401,7 +401,7 @@ class Model:
             for dof in range(3):
                 col = 3 * n + dof
                 q = np.zeros(Bd.size)
-                if not body.free[dof]:
+                if not body.active[dof]:
                     offsets.append(None)
                     continue
                 q[k] = -Bd.d[k] * c.rho0 * np.sum(shapes[dof] * Bd.n[k], axis=1)
@@ -410,11 +410,11 @@ class Model:
                     self.response[col], _ = self._solve(A, B @ q, unknown, None)
                 M[:, col] = -self.pressure_reactions(self.response[col], q)
         visc = self.part_forces_from(self.reaction, self.reaction_viscous)
-        for n, body in enumerate(self.bodies):
+        for n, body in enumerate(self.dynamic_bodies):
             mass = (body.mass, body.mass, body.props.inertia)
             for dof in range(3):
                 row = 3 * n + dof
-                if not body.free[dof]:
+                if not body.active[dof]:
                     M[row, :] = 0.0
                     M[row, row] = 1.0
                     continue
@@ -427,8 +427,8 @@ class Model:
             if q is not None:
                 p += z[col] * self.response[col]
         if not fresh:
-            masses = np.concatenate([(b.mass, b.mass, b.props.inertia) for b in self.bodies])
-            free = np.concatenate([b.free for b in self.bodies])
+            masses = np.concatenate([(b.mass, b.mass, b.props.inertia) for b in self.dynamic_bodies])
+            free = np.concatenate([b.active for b in self.dynamic_bodies])
             scale = max(float(np.abs(rhs).max()), float(np.abs(masses[:2] * np.linalg.norm(c.g)).max()), 1e-300)
             for _ in range(COUPLING_ITERATIONS):
                 b = b0.copy()
@@ -458,7 +458,7 @@ class Model:
         reaction = np.zeros((Bd.size, 2))
         wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, Bd.w, p_k, p, P.rho, P.m, reaction)
         forces = self.part_forces_from(reaction)
-        return np.concatenate([forces[b.part] for b in self.bodies])
+        return np.concatenate([forces[b.part] for b in self.dynamic_bodies])
 
     def wall_pressure(self, p):
         """(26) integration-point pressure p_k = p_g + d rho (g - a) . n; 0 + offset without fluid."""
@@ -529,7 +529,7 @@ class Model:
             # the moment of every reaction at its point (37), less what the bodies take
             B = self.boundary
             self.internal_torque = 0.0
-            for body in self.bodies:
+            for body in self.dynamic_bodies:
                 p = B.parts[body.part]
                 r = B.x[p.ips] - (p.ref0 + p.state.c)
                 self.internal_torque += _moment(r, self.reaction[p.ips]) - forces[body.part][2]
@@ -543,7 +543,7 @@ class Model:
         circle. (The pair forces along x_ik carry tangential parts that cancel only on an ordered
         support: the particles' disorder turns a round body.)"""
         B = self.boundary
-        bodies = {b.part for b in self.bodies}
+        bodies = {b.part for b in self.dynamic_bodies}
         out = []
         for n, p in enumerate(B.parts):
             k = p.ips
@@ -560,13 +560,12 @@ class Model:
 
     def advance_bodies(self, dt):
         """(36)-(37) force and moment from the reactions, then (31)-(32) by Euler's method."""
-        for body in self.bodies:
+        for body in self.dynamic_bodies:
             fx, fy, torque = self.forces[body.part]
             body.advance((fx, fy), torque, self.c.g, dt)
-            self.boundary.parts[body.part].state = body.rigid_state()
 
     def check_overlap(self):
-        if not self.bodies:
+        if not self.dynamic_bodies:
             return
         hit = overlapping(self.boundary)
         if hit:
@@ -578,7 +577,7 @@ class Model:
         self._timer = {}
         self.reaction[:] = 0.0
         self.reaction_viscous[:] = 0.0
-        for body in self.bodies:
+        for body in self.dynamic_bodies:
             body.hold(self.time)
         with self._phase("operators"):
             u_star = self.predictor(dt)  # (3)

@@ -26,38 +26,47 @@ def mass_properties(mesh, n_ip, density) -> MassProperties:
 
 @dataclass
 class Body:
-    """Dynamic state of a free body: centroid x, angle theta, velocities, last accelerations."""
+    """A rigid body: its part of the boundary, its mass properties, and the degrees of freedom
+    the case leaves free. Its rigid state (displacement c of the centroid, angle, velocities,
+    accelerations) is its part's, one object: state is the Part's RigidState."""
 
     name: str
     part: int  # index of its Part in the Boundary
     density: float
     props: MassProperties
-    free: np.ndarray  # (3,) bool: x, y, theta free to move
+    free: np.ndarray  # (3,) bool: x, y, theta left free by the case
     symplectic: bool
-    x: np.ndarray
-    theta: float = 0.0
-    v: np.ndarray = None
-    omega: float = 0.0
-    a: np.ndarray = None
-    alpha: float = 0.0
+    state: RigidState  # the same object as its Part's state
     prescribed: bool = False  # moved by its [body.motion], not by the fluid
     release: float = 0.0  # held fixed before this time while the fluid settles around it [s]
 
     def __post_init__(self):
-        self.v = np.zeros(2) if self.v is None else np.asarray(self.v, dtype=np.float64)
-        self.a = np.zeros(2) if self.a is None else self.a
-        self.dofs = self.free.copy()  # the degrees of freedom the case leaves free
+        self.active = self.free.copy()  # the degrees of freedom free now (none before release)
 
     def hold(self, t):
         """Free the case's degrees of freedom from the release time on; before it none."""
-        self.free = self.dofs & (t >= self.release * (1 - 1e-12))
+        self.active = self.free & (t >= self.release * (1 - 1e-12))
 
     @property
     def mass(self):
         return self.density * self.props.area
 
-    def rigid_state(self) -> RigidState:
-        return RigidState(self.x - self.props.centroid, self.theta, self.v.copy(), self.omega, self.a.copy(), self.alpha)
+    @property
+    def x(self):
+        """The centroid's position."""
+        return self.props.centroid + self.state.c
+
+    @property
+    def theta(self):
+        return self.state.theta
+
+    @property
+    def v(self):
+        return self.state.v
+
+    @property
+    def omega(self):
+        return self.state.omega
 
     def advance(self, force, moment, g, dt):
         """(31)-(32) by Euler's method: rho_r A dv/dt = F + rho_r A g, I dw/dt = M.
@@ -65,13 +74,14 @@ class Body:
         Explicit Euler (the paper's) moves with the old velocity; the symplectic variant with
         the new one. Held degrees of freedom keep zero velocity and acceleration.
         """
+        s = self.state
         a = (np.asarray(force) + self.mass * np.asarray(g)) / self.mass
         alpha = moment / self.props.inertia
-        a = np.where(self.free[:2], a, 0.0)
-        alpha = alpha if self.free[2] else 0.0
-        v_new = self.v + dt * a
-        omega_new = self.omega + dt * alpha
-        v_move, omega_move = (v_new, omega_new) if self.symplectic else (self.v, self.omega)
-        self.x = self.x + dt * v_move
-        self.theta = self.theta + dt * omega_move
-        self.v, self.omega, self.a, self.alpha = v_new, omega_new, a, alpha
+        a = np.where(self.active[:2], a, 0.0)
+        alpha = alpha if self.active[2] else 0.0
+        v_new = s.v + dt * a
+        omega_new = s.omega + dt * alpha
+        v_move, omega_move = (v_new, omega_new) if self.symplectic else (s.v, s.omega)
+        s.c = s.c + dt * v_move
+        s.theta = s.theta + dt * omega_move
+        s.v, s.omega, s.a, s.alpha = v_new, omega_new, a, alpha

@@ -20,7 +20,6 @@ VERSION = 1
 NAME = "checkpoint.npz"
 # keys a resumed run may change: how far it goes and what it writes
 RESUMABLE_CHANGES = ("time.end", "output.every", "output.checkpoint")
-BODY_FIELDS = ("x", "theta", "v", "omega", "a", "alpha")
 STATE_FIELDS = ("c", "theta", "v", "omega", "a", "alpha")
 
 
@@ -41,9 +40,6 @@ def save(path: Path, model, case: dict, extra: dict):
             for f in STATE_FIELDS:
                 data[f"part{k}_{f}"] = np.asarray(getattr(part.state, f))
         data["p_wall"] = getattr(model, "p_wall", np.zeros(model.boundary.size))
-    for k, body in enumerate(model.all_bodies):
-        for f in BODY_FIELDS:
-            data[f"body{k}_{f}"] = np.asarray(getattr(body, f))
     for name, v in model.preconditioners.state().items():
         data[f"precond_{name}"] = v
     data["response_age"] = np.array(model.response_age)
@@ -119,10 +115,6 @@ def restore(model, data: dict):
     model.step = int(data["step"])
     model.time = float(data["time"])
     model.kept_out = int(data["kept_out"])
-    for k, body in enumerate(model.all_bodies):
-        for f in BODY_FIELDS:
-            v = data[f"body{k}_{f}"]
-            setattr(body, f, float(v) if v.ndim == 0 else np.array(v))
     if model.boundary:
         for k, part in enumerate(model.boundary.parts):
             st = part.state

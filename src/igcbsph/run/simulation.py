@@ -48,9 +48,9 @@ class Writers:
         self.out = out
         upto = resume[0] if resume else None
         B = model.boundary
-        body_parts = {b.part for b in model.all_bodies}
+        body_parts = {b.part for b in model.bodies}
         self.wall_parts = [k for k in range(len(B.parts)) if k not in body_parts] if B else []
-        self.body_list = model.all_bodies
+        self.body_list = model.bodies
         self.particles = SnapshotSeries(out, "particles")
         self.walls = SnapshotSeries(out, "walls") if self.wall_parts else None
         self.bodies = SnapshotSeries(out, "bodies") if self.body_list else None
@@ -316,7 +316,7 @@ class Simulation:
                 "bodies": [
                     {"name": b.name, "area": b.props.area, "mass": b.mass, "centroid": b.props.centroid.tolist(),
                      "inertia": b.props.inertia}
-                    for b in model.all_bodies
+                    for b in model.bodies
                 ],
                 "steps": int(self.stats.steps),
                 "time": float(self.stats.steps * self.cfg.time.dt),

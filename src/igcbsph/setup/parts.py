@@ -64,9 +64,10 @@ def bodies_from_config(cfg, l0, r_e, first_part):
                       motion, (0.0, 0.0), r_e, where, periodic_cut=None)
         )
         free = np.array([d not in spec.fixed for d in ("x", "y", "theta")])
-        body = Body(spec.name, first_part + k, spec.density, props, free,
-                    cfg.coupling.integrator == "symplectic", props.centroid.copy(),
-                    v=np.array(spec.velocity) * free[:2], omega=spec.omega * free[2], prescribed=spec.prescribed,
-                    release=spec.release)
+        state = parts[-1].state
+        state.v = np.array(spec.velocity, dtype=np.float64) * free[:2]
+        state.omega = spec.omega * free[2]
+        body = Body(spec.name, first_part + k, spec.density, props, free, cfg.coupling.integrator == "symplectic",
+                    state, prescribed=spec.prescribed, release=spec.release)
         bodies.append(body)
     return parts, bodies

@@ -66,7 +66,7 @@ class Boundary:
         """Prescribed parts move to time t; bodies keep the state their dynamics gave them."""
         for p in self.parts:
             if p.motion is not None:
-                p.state = prescribed(p.motion, t)
+                p.state.assign(prescribed(p.motion, t))
         self.place()
 
     def place(self):

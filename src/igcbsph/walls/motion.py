@@ -24,6 +24,10 @@ class RigidState:
     def rest():
         return RigidState(np.zeros(2), 0.0, np.zeros(2), 0.0, np.zeros(2), 0.0)
 
+    def assign(self, other: "RigidState"):
+        """Take other's values in place (a body and its part share this object)."""
+        self.c, self.theta, self.v, self.omega, self.a, self.alpha = other.c, other.theta, other.v, other.omega, other.a, other.alpha
+
 
 def prescribed(motion, t) -> RigidState:
     """The case file's motion at time t: constant velocity, sinusoids and constant rotation."""
