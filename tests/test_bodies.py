@@ -302,7 +302,7 @@ def test_coupling_that_does_not_converge_on_kept_responses_solves_them_afresh(mo
     coupled solve must fall back to fresh responses, and so follow, to round-off, the run that
     solves them afresh every step (poisson.preconditioner_reuse = 1). 60 steps of the paper's
     case at l0 = 0.02, the cylinder entering the water."""
-    import igcbsph.model as model_module
+    import igcbsph.bodies.coupling as coupling_module
 
     def trajectory(*overrides):
         cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", *overrides)
@@ -313,7 +313,7 @@ def test_coupling_that_does_not_converge_on_kept_responses_solves_them_afresh(mo
         return np.array([*body.x, body.theta, *body.v, body.omega])
 
     fresh = trajectory("poisson.preconditioner_reuse=1", "poisson.solver=direct")
-    monkeypatch.setattr(model_module, "COUPLING_ITERATIONS", 0)
+    monkeypatch.setattr(coupling_module, "COUPLING_ITERATIONS", 0)
     fallback = trajectory("poisson.preconditioner_reuse=10", "poisson.solver=direct")
     assert np.allclose(fallback, fresh, rtol=1e-9, atol=1e-12), (fallback, fresh)
 

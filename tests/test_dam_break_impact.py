@@ -58,7 +58,7 @@ def wall_pressure():
         while model.time * scale < PLATEAU[1] + WINDOW:
             model.advance(DT)
             T.append(model.time * scale)
-            P.append(probe.sample(model)[0][3] / (RHO * G * H))
+            P.append(probe.sample(model.particles, model.c)[0][3] / (RHO * G * H))
     finally:
         numba.set_num_threads(before)
     T, P = np.array(T), np.array(P)

@@ -5,8 +5,9 @@ import pytest
 import scipy.sparse as sp
 
 from igcbsph.fluid import operators as op
+from igcbsph.pressure import assembly
 from igcbsph.pressure import solvers as pressure
-from igcbsph.config import Poisson
+from igcbsph.pressure.solvers import SolverSettings
 from igcbsph.fluid.kernels import KERNEL_IDS, smoothing_length, w
 from igcbsph.fluid.neighbours import Box, find_pairs
 
@@ -40,7 +41,7 @@ def drop():
     pairs, m, rho = system(x)
     unknown = rho >= 0.95 * RHO0
     assert 0 < (~unknown).sum() < len(x) // 2
-    A, local = pressure.fluid_matrix(pairs, m, unknown)
+    A, local = assembly.fluid_matrix(pairs, m, unknown)
     return pairs, m, rho, unknown, A, local
 
 
@@ -92,7 +93,7 @@ def small_system():
     x = lattice(32, 32, jitter=0.05, seed=1)
     pairs, m, rho = system(x)
     unknown = x[:, 1] < x[:, 1].max() - 0.6 * L0  # Dirichlet top row
-    A, _ = pressure.fluid_matrix(pairs, m, unknown)
+    A, _ = assembly.fluid_matrix(pairs, m, unknown)
     x_true = np.random.default_rng(3).normal(size=A.shape[0])
     return A, x_true, A @ x_true
 
@@ -102,7 +103,7 @@ def small_system():
 def test_solve_recovers_known_solution(small_system, solver, precond):
     A, x_true, b = small_system
     tol = 1e-10
-    cfg = Poisson(solver=solver, preconditioner=precond, tolerance=tol, max_iterations=500)
+    cfg = SolverSettings(solver=solver, preconditioner=precond, tolerance=tol, max_iterations=500)
     x, report = pressure.solve(A, b, np.zeros_like(b), cfg)
     assert report.converged
     res = np.linalg.norm(b - A @ x) / np.linalg.norm(b)
@@ -115,7 +116,7 @@ def test_solve_recovers_known_solution(small_system, solver, precond):
 
 def test_solve_reports_failure_when_out_of_iterations(small_system):
     A, x_true, b = small_system
-    cfg = Poisson(solver="bicgstab", preconditioner="none", tolerance=1e-12, max_iterations=3)
+    cfg = SolverSettings(solver="bicgstab", preconditioner="none", tolerance=1e-12, max_iterations=3)
     _, report = pressure.solve(A, b, np.zeros_like(b), cfg)
     assert not report.converged
     assert report.residual > 1e-12
@@ -123,15 +124,15 @@ def test_solve_reports_failure_when_out_of_iterations(small_system):
 
 def test_solve_zero_rhs_and_empty_system(small_system):
     A, _, b = small_system
-    x, report = pressure.solve(A, np.zeros_like(b), None, Poisson())
+    x, report = pressure.solve(A, np.zeros_like(b), None, SolverSettings())
     assert report.converged and np.all(x == 0.0)
-    x, report = pressure.solve(sp.csr_matrix((0, 0)), np.zeros(0), np.zeros(0), Poisson())
+    x, report = pressure.solve(sp.csr_matrix((0, 0)), np.zeros(0), np.zeros(0), SolverSettings())
     assert report.converged and len(x) == 0
 
 
 def test_initial_guess_is_used(small_system):
     A, x_true, b = small_system
-    cfg = Poisson(solver="gmres", preconditioner="jacobi", tolerance=1e-8, max_iterations=500)
+    cfg = SolverSettings(solver="gmres", preconditioner="jacobi", tolerance=1e-8, max_iterations=500)
     _, cold = pressure.solve(A, b, np.zeros_like(b), cfg)
     _, warm = pressure.solve(A, b, x_true + 1e-9 * np.random.default_rng(0).normal(size=len(b)), cfg)
     assert warm.converged and warm.iterations < cold.iterations
@@ -152,9 +153,9 @@ def test_poisson_column_gives_a_parabola():
     y = x[:, 1]
     y_top = y.max()
     unknown = y < y_top - 0.5 * L0
-    A, _ = pressure.fluid_matrix(pairs, m, unknown)
+    A, _ = assembly.fluid_matrix(pairs, m, unknown)
     c = 2.0
-    cfg = Poisson(solver="bicgstab", preconditioner="amg", tolerance=1e-12, max_iterations=500)
+    cfg = SolverSettings(solver="bicgstab", preconditioner="amg", tolerance=1e-12, max_iterations=500)
     p_u, report = pressure.solve(A, -(rho * c)[unknown], np.zeros(unknown.sum()), cfg)
     assert report.converged
     p = np.zeros(len(x))
@@ -174,9 +175,9 @@ def test_bicgstab_reports_at_least_one_iteration():
     x = lattice(10, 12, jitter=0.1, seed=0)
     pairs, m, rho = system(x)
     unknown = x[:, 1] < x[:, 1].max() - 0.6 * L0
-    A, _ = pressure.fluid_matrix(pairs, m, unknown)  # 110 unknowns < max_coarse: AMG is exact
+    A, _ = assembly.fluid_matrix(pairs, m, unknown)  # 110 unknowns < max_coarse: AMG is exact
     b = A @ np.random.default_rng(1).normal(size=A.shape[0])
-    cfg = Poisson(solver="bicgstab", preconditioner="amg", tolerance=1e-10, max_iterations=500)
+    cfg = SolverSettings(solver="bicgstab", preconditioner="amg", tolerance=1e-10, max_iterations=500)
     x_, report = pressure.solve(A, b, np.zeros_like(b), cfg)
     assert report.converged and np.linalg.norm(b - A @ x_) <= 1e-10 * np.linalg.norm(b)
     assert report.iterations >= 1

@@ -77,5 +77,6 @@ def test_a_case_whose_only_probe_is_dry_reads_zero():
     from igcbsph.setup.build import build_model
 
     cfg = config.load(CASE, [f"fluid.spacing={L0}", "probe=[{name = 'dry', position = [0.25, 0.45]}]"])
-    (row,) = Probes(cfg.probe, L0).sample(build_model(cfg))
+    model = build_model(cfg)
+    (row,) = Probes(cfg.probe, L0).sample(model.particles, model.c)
     assert row == ("dry", 0.25, 0.45, 0.0, 0.0, 0.0)

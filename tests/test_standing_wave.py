@@ -31,7 +31,7 @@ def test_projection_takes_the_normal_velocity_at_the_wall_not_at_the_ghost():
     s = B.s
     exact = np.sum(rate * np.column_stack([s[:, 0], -s[:, 1]]) * B.n, axis=1)
     at_wall = np.sum(model._u_star_wall * B.n, axis=1)
-    at_ghost = np.sum((model.G @ u) * B.n, axis=1)
+    at_ghost = np.sum((model.ghosts.G @ u) * B.n, axis=1)
     # wall points of the left wall and the floor whose fit sees a full half-plane of water
     away, depth = c.r_e + 1.5 * c.l0, 0.3
     flat = ((np.abs(s[:, 0]) < 1e-12) & (s[:, 1] > away) & (s[:, 1] < depth - away)) | (
@@ -52,7 +52,7 @@ def test_the_wall_fit_does_not_extrapolate_a_film():
     divided by dt, throw the film off. Such a row takes the Shepard value at the centre; one in
     between is a blend of the two."""
     from igcbsph.walls.ghosts import MLS, interpolation
-    from igcbsph.model import WALL_FIT_CENTRE, FIT_GAIN
+    from igcbsph.walls.conditions import FIT_GAIN, WALL_FIT_CENTRE
     from igcbsph.fluid.neighbours import find_pairs
 
     l0, r_e = 0.01, 0.0365

@@ -455,7 +455,7 @@ def test_linear_ghosts_are_shepard_where_their_fit_is_ill_posed():
     gain = np.asarray(abs(unguarded).sum(axis=1)).ravel()
     ill = gain > 6.0
     assert ill.sum() >= 4, "no ill-posed ghost row to test"
-    G = model.G.toarray()
+    G = model.ghosts.G.toarray()
     assert (G[ill] >= 0.0).all() and np.allclose(G[ill].sum(axis=1), 1.0)
     U = unguarded.toarray()
     linear = (gain > 0.0) & (gain <= 3.0) & np.isclose(U @ P.x[:, 1], B.xg[:, 1], rtol=0.0, atol=1e-12)
@@ -471,7 +471,7 @@ def test_linear_ghosts_across_a_film_are_shepard():
     jitter of the film. The film's spread along the normal (0.15 l0) is under FIT_SPREAD, so the
     model's row is Shepard, non-negative and summing to one, and moves by 0.015. A ghost of
     a lattice filling the half-plane (spread 0.5 l0 and more) keeps its linear row."""
-    from igcbsph.model import FIT_GAIN, FIT_SPREAD
+    from igcbsph.walls.conditions import FIT_GAIN, FIT_SPREAD
     from igcbsph.fluid.neighbours import find_pairs
 
     l0, r_e = 0.01, 0.0365

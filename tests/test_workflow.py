@@ -163,7 +163,7 @@ def test_checkpoint_write_that_dies_leaves_the_last_one_whole(tmp_path, monkeypa
 
     monkeypatch.setattr(np, "savez", broken)
     with pytest.raises(OSError):
-        checkpoint.save(tmp_path / checkpoint.NAME, sim.model, {}, {})
+        checkpoint.save(tmp_path / checkpoint.NAME, sim.model.state(), {}, {})
     assert (tmp_path / checkpoint.NAME).read_bytes() == before
     assert int(checkpoint.read(tmp_path / checkpoint.NAME)["step"]) == 20
 

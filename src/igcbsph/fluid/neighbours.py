@@ -21,6 +21,12 @@ class Box:
     def open():
         return Box(np.zeros(2), np.ones(2), np.zeros(2, dtype=np.bool_))
 
+    def wrap(self, x):
+        """Points x (n, 2) put back into the box along its periodic axes, in place."""
+        for a in range(2):
+            if self.periodic[a]:
+                x[:, a] = self.lower[a] + np.mod(x[:, a] - self.lower[a], self.length[a])
+
 
 @dataclass
 class Pairs:

@@ -35,49 +35,48 @@ def concentration_gradient(start, j, x_ij, w_ij, f, m, rho, w_l0):
     return g
 
 
-def shift(model, dt):
-    """Move the particles by the shifting distance and Taylor-correct u to the new position."""
-    P, q, c, B = model.particles, model.pairs, model.c, model.boundary
+def shift(c, x, u, m, rho, surface, pairs, wall, dt):
+    """The shifting distance dr of every particle and, under shifting.velocity = 'taylor', the
+    velocity change du = (dr . grad) u that corrects u to the new position (else None).
+    wall: (wall pairs, their integration points' areas), or None."""
+    q = pairs
     w_l0 = w(c.l0, c.h, c.kernel)
-    grad_c = concentration_gradient(q.start, q.j, q.x_ij, q.w, q.f, P.m, P.rho, w_l0)
-    if B:
+    grad_c = concentration_gradient(q.start, q.j, q.x_ij, q.w, q.f, m, rho, w_l0)
+    if wall is not None:
         # the wall completes the kernel as in (18) (m_j/rho_j -> w_k): without it the truncated
         # support next to a wall reads as a free surface and shifting pushes the particles into it
-        wq = model.wpairs
-        grad_c += concentration_gradient(wq.start, wq.j, wq.x_ij, wq.w, wq.f, B.w, np.ones(B.size), w_l0)
+        wq, area = wall
+        grad_c += concentration_gradient(wq.start, wq.j, wq.x_ij, wq.w, wq.f, area, np.ones(len(area)), w_l0)
     if c.shifting_diffusion > 0.0:
         # a fixed diffusion per step: it keeps still water regular, where |u| is round-off
         dr = -(c.shifting_diffusion * c.h * c.h) * grad_c
     else:
-        speed = np.linalg.norm(P.u, axis=1)[:, None]
+        speed = np.linalg.norm(u, axis=1)[:, None]
         if c.shifting_peak:
             speed = speed.max()
         dr = -(c.shifting * c.h * dt) * speed * grad_c
-    if P.surface.any():
+    if surface.any():
         if c.shifting_band:
             # the rows under the surface have a truncated kernel too: their grad C points out of
             # the water, and shifting them along it pulls the surface open
-            s = op.any_neighbour(q.start, q.j, P.surface)
-            moment = op.kernel_gradient_sum(q.start, q.j, q.x_ij, q.f, P.m / P.rho)
-            if B:
-                moment += op.kernel_gradient_sum(wq.start, wq.j, wq.x_ij, wq.f, B.w)
+            s = op.any_neighbour(q.start, q.j, surface)
+            moment = op.kernel_gradient_sum(q.start, q.j, q.x_ij, q.f, m / rho)
+            if wall is not None:
+                moment += op.kernel_gradient_sum(wq.start, wq.j, wq.x_ij, wq.f, area)
             normal = moment[s] / np.maximum(np.linalg.norm(moment[s], axis=1), 1e-300)[:, None]
         else:
-            s = P.surface
+            s = surface
             normal = grad_c[s] / np.maximum(np.linalg.norm(grad_c[s], axis=1), 1e-300)[:, None]
         dr[s] -= np.sum(dr[s] * normal, axis=1)[:, None] * normal
-        if c.shifting_band and B:
+        if c.shifting_band and wall is not None:
             # at the contact line the wall above the water tilts the normal: no shift there
             dr[s & (np.diff(wq.start) > 0)] = 0.0
     # keep any single shift below a fifth of the spacing
     limit = 0.2 * c.l0
     mag = np.linalg.norm(dr, axis=1)
     dr *= np.minimum(1.0, limit / np.maximum(mag, 1e-300))[:, None]
+    du = None
     if c.shifting_taylor:
-        grad_u = op.gradient_vector(q.start, q.j, q.x_ij, q.f, P.m, P.rho, P.u)
+        grad_u = op.gradient_vector(q.start, q.j, q.x_ij, q.f, m, rho, u)
         du = np.einsum("nab,nb->na", grad_u, dr)
-        P.u = P.u + du
-        # not a pair force: the momentum it adds is booked with the step's internal force
-        model.internal_force = model.internal_force + (P.m @ du) / dt
-    P.x = P.x + dr
-    model.wrap_periodic()
+    return dr, du

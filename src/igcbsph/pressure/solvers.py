@@ -1,11 +1,21 @@
-"""The pressure Poisson system (4): assembly from the fluid pairs and its preconditioned solve."""
+"""Solvers of the pressure Poisson system (4): Krylov or direct, and the preconditioner kept across steps."""
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """How (4) is solved: the case's [poisson] table (docs/method.md)."""
+
+    solver: str = "bicgstab"  # 'bicgstab', 'gmres' or 'direct'
+    preconditioner: str = "auto"  # 'auto', 'amg', 'sa-amg', 'ilu', 'jacobi' or 'none'
+    tolerance: float = 1.0e-8  # relative residual at which a solve stops
+    max_iterations: int = 500
+    preconditioner_reuse: int = 10  # steps a preconditioner (and the bodies' responses) is kept
 
 
 @dataclass
@@ -17,79 +27,25 @@ class PoissonSolve:
     converged: bool
 
 
-@numba.njit(cache=True)
-def _fluid_matrix(start, j, f, m, unknown):
-    """CSR of -rho_i lap p_i from (10), restricted to the unknown particles (row order kept).
-
-    The rows are scaled by rho_i so the fluid part is symmetric: -2 sum_j m_j f_ij (p_i - p_j),
-    with f_ij < 0, a positive diagonal and negative off-diagonals. Known pressures (p = 0 at the
-    free surface) drop out of the columns.
-    """
-    n = len(start) - 1
-    local = -np.ones(n, dtype=np.int64)
-    nu = 0
-    for i in range(n):
-        if unknown[i]:
-            local[i] = nu
-            nu += 1
-    indptr = np.zeros(nu + 1, dtype=np.int64)
-    for i in range(n):
-        if unknown[i]:
-            c = 1
-            for p in range(start[i], start[i + 1]):
-                if unknown[j[p]]:
-                    c += 1
-            indptr[local[i] + 1] = c
-    for r in range(nu):
-        indptr[r + 1] += indptr[r]
-    indices = np.empty(indptr[-1], dtype=np.int64)
-    data = np.empty(indptr[-1])
-    for i in range(n):
-        if not unknown[i]:
-            continue
-        r = local[i]
-        q = indptr[r]
-        diag = q
-        indices[diag] = r
-        q += 1
-        d = 0.0
-        for p in range(start[i], start[i + 1]):
-            a = -2.0 * m[j[p]] * f[p]
-            d += a
-            if unknown[j[p]]:
-                indices[q] = local[j[p]]
-                data[q] = -a
-                q += 1
-        data[diag] = d
-    return indptr, indices, data, local
-
-
-def fluid_matrix(pairs, m, unknown):
-    """The fluid part of the Poisson matrix over the unknown particles, and their local index."""
-    indptr, indices, data, local = _fluid_matrix(pairs.start, pairs.j, pairs.f, m, unknown)
-    nu = len(indptr) - 1
-    return sp.csr_matrix((data, indices, indptr), shape=(nu, nu)), local
-
-
 class Solver:
     """A Poisson matrix prepared once per step (preconditioner or factorization), for one or
     several right-hand sides."""
 
-    def __init__(self, matrix, cfg, precond=None):
+    def __init__(self, matrix, settings, precond=None):
         self.matrix = matrix.tocsr()
-        self.cfg = cfg
+        self.settings = settings
         self.lu = None
         self.precond = precond
         if matrix.shape[0] == 0:
             return
-        if cfg.solver == "direct":
+        if settings.solver == "direct":
             self.lu = spla.splu(self.matrix.tocsc())
         elif precond is None:
-            self.precond = preconditioner(self.matrix, cfg.preconditioner)
+            self.precond = preconditioner(self.matrix, settings.preconditioner)
 
     def solve(self, rhs, x0=None) -> tuple[np.ndarray, PoissonSolve]:
-        """Solve matrix x = rhs to cfg.tolerance (relative residual)."""
-        matrix, cfg = self.matrix, self.cfg
+        """Solve matrix x = rhs to settings.tolerance (relative residual)."""
+        matrix, settings = self.matrix, self.settings
         n = matrix.shape[0]
         norm_b = np.linalg.norm(rhs)
         if n == 0 or norm_b == 0.0:
@@ -97,28 +53,28 @@ class Solver:
         if self.lu is not None:
             x = self.lu.solve(rhs)
             res = np.linalg.norm(rhs - matrix @ x) / norm_b
-            return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(cfg.tolerance, 1e-10)))
+            return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(settings.tolerance, 1e-10)))
         count = [0]
 
         def callback(_):
             count[0] += 1
 
-        method = spla.bicgstab if cfg.solver == "bicgstab" else spla.gmres
-        kwargs = {"restart": 50, "callback_type": "pr_norm"} if cfg.solver == "gmres" else {}
+        method = spla.bicgstab if settings.solver == "bicgstab" else spla.gmres
+        kwargs = {"restart": 50, "callback_type": "pr_norm"} if settings.solver == "gmres" else {}
         x, info = method(
-            matrix, rhs, x0=x0, rtol=cfg.tolerance, atol=0.0, maxiter=cfg.max_iterations, M=self.precond,
+            matrix, rhs, x0=x0, rtol=settings.tolerance, atol=0.0, maxiter=settings.max_iterations, M=self.precond,
             callback=callback, **kwargs
         )
         res = np.linalg.norm(rhs - matrix @ x) / norm_b
         ok = info == 0 and bool(np.isfinite(res))
         # scipy's bicgstab returns from a half step without calling back: that is still an iteration
-        started = x0 is None or np.linalg.norm(rhs - matrix @ x0) > cfg.tolerance * norm_b
+        started = x0 is None or np.linalg.norm(rhs - matrix @ x0) > settings.tolerance * norm_b
         return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
 
 
-def solve(matrix, rhs, x0, cfg) -> tuple[np.ndarray, PoissonSolve]:
-    """Solve matrix x = rhs to cfg.tolerance (relative) with cfg.solver and cfg.preconditioner."""
-    return Solver(matrix, cfg).solve(rhs, x0)
+def solve(matrix, rhs, x0, settings) -> tuple[np.ndarray, PoissonSolve]:
+    """Solve matrix x = rhs to settings.tolerance (relative) with settings.solver and settings.preconditioner."""
+    return Solver(matrix, settings).solve(rhs, x0)
 
 
 class PreconditionerCache:
@@ -129,8 +85,8 @@ class PreconditionerCache:
     than twice the iterations of the first solve after the last rebuild.
     """
 
-    def __init__(self, cfg):
-        self.cfg = cfg
+    def __init__(self, settings):
+        self.settings = settings
         self.precond = None
         self.size = -1
         self.age = 0
@@ -138,27 +94,27 @@ class PreconditionerCache:
         self.matrix = None  # the matrix the preconditioner was built from (for checkpoints)
 
     def solver(self, matrix) -> Solver:
-        cfg = self.cfg
+        settings = self.settings
         stale = (
             self.precond is None
             or matrix.shape[0] != self.size
-            or self.age >= cfg.preconditioner_reuse
+            or self.age >= settings.preconditioner_reuse
         )
-        if cfg.solver == "direct" or cfg.preconditioner == "none":
-            return Solver(matrix, cfg)
+        if settings.solver == "direct" or settings.preconditioner == "none":
+            return Solver(matrix, settings)
         if stale:
             self.matrix = matrix.tocsr()
-            self.precond = preconditioner(self.matrix, cfg.preconditioner)
+            self.precond = preconditioner(self.matrix, settings.preconditioner)
             self.size, self.age, self.first_iterations = matrix.shape[0], 0, None
         self.age += 1
-        return Solver(matrix, cfg, self.precond)
+        return Solver(matrix, settings, self.precond)
 
     def report(self, iterations):
         """Iterations of this step's main solve: too many and the next step rebuilds."""
         if self.first_iterations is None:
             self.first_iterations = max(iterations, 1)
         elif iterations > 2 * self.first_iterations + 2:
-            self.age = self.cfg.preconditioner_reuse
+            self.age = self.settings.preconditioner_reuse
 
 
     def state(self) -> dict:
@@ -174,7 +130,7 @@ class PreconditionerCache:
         if not state:
             return
         self.matrix = sp.csr_matrix((state["data"], state["indices"], state["indptr"]), shape=tuple(state["shape"]))
-        self.precond = preconditioner(self.matrix, self.cfg.preconditioner)
+        self.precond = preconditioner(self.matrix, self.settings.preconditioner)
         self.size, self.age = self.matrix.shape[0], int(state["age"])
         first = int(state["first_iterations"])
         self.first_iterations = None if first < 0 else first

@@ -16,39 +16,20 @@ import numpy as np
 
 from ..errors import CaseError
 
-VERSION = 1
+VERSION = 2  # 2: one rigid state per body (the part's), the bodies' responses as response_*
 NAME = "checkpoint.npz"
 # keys a resumed run may change: how far it goes and what it writes
 RESUMABLE_CHANGES = ("time.end", "output.every", "output.checkpoint")
-STATE_FIELDS = ("c", "theta", "v", "omega", "a", "alpha")
 
 
-def save(path: Path, model, case: dict, extra: dict):
-    """Write the model's state to path through a temporary file, synced, then renamed."""
-    P = model.particles
+def save(path: Path, state: dict, case: dict, extra: dict):
+    """Write a model's state() to path through a temporary file, synced, then renamed."""
     data = {
         "version": np.array(VERSION),
         "case": np.array(json.dumps(case, sort_keys=True)),
         "extra": np.array(json.dumps(extra)),
-        "step": np.array(model.step),
-        "time": np.array(model.time),
-        "kept_out": np.array(model.kept_out),
-        "x": P.x, "u": P.u, "p": P.p, "m": P.m,
+        **state,
     }
-    if model.boundary:
-        for k, part in enumerate(model.boundary.parts):
-            for f in STATE_FIELDS:
-                data[f"part{k}_{f}"] = np.asarray(getattr(part.state, f))
-        data["p_wall"] = getattr(model, "p_wall", np.zeros(model.boundary.size))
-    for name, v in model.preconditioners.state().items():
-        data[f"precond_{name}"] = v
-    data["response_age"] = np.array(model.response_age)
-    if model.response_surface is not None:
-        data["response_surface"] = model.response_surface
-    data["response_saved"] = np.array([r is not None for r in model.response], dtype=np.bool_)
-    for k, r in enumerate(model.response):
-        if r is not None:
-            data[f"response{k}"] = r
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
         np.savez(fh, **data)
@@ -107,28 +88,6 @@ def _differences(a, b, prefix=""):
 
 
 def restore(model, data: dict):
-    """Give a freshly built model the checkpointed state and recompute what follows from it."""
-    P = model.particles
-    P.x, P.u, P.p, P.m = (np.array(data[k]) for k in ("x", "u", "p", "m"))
-    P.rho = np.zeros(len(P.m))
-    P.surface = np.zeros(len(P.m), dtype=np.bool_)
-    model.step = int(data["step"])
-    model.time = float(data["time"])
-    model.kept_out = int(data["kept_out"])
-    if model.boundary:
-        for k, part in enumerate(model.boundary.parts):
-            st = part.state
-            for f in STATE_FIELDS:
-                v = data[f"part{k}_{f}"]
-                setattr(st, f, float(v) if v.ndim == 0 else np.array(v))
-        model.p_wall = np.array(data["p_wall"])
-        model.boundary.set_time(model.time)
-    model.reaction = np.zeros((model.boundary.size if model.boundary else 0, 2))
-    model.reaction_viscous = np.zeros_like(model.reaction)
-    model.reset_caches()
-    model.preconditioners.restore({k[len("precond_"):]: v for k, v in data.items() if k.startswith("precond_")})
-    model.response = [np.array(data[f"response{k}"]) if saved else None for k, saved in enumerate(data["response_saved"])]
-    model.response_age = int(data["response_age"])
-    model.response_surface = np.array(data["response_surface"]) if "response_surface" in data else None
-    model.update_neighbours()
+    """Give a freshly built model the checkpointed state; the extra dict saved with it."""
+    model.restore(data)
     return json.loads(str(data["extra"]))

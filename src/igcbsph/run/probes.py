@@ -35,9 +35,9 @@ class Probes:
     def names(self):
         return [s.name for s in self.specs]
 
-    def sample(self, model):
-        """Rows (name, x, y, p, ux, uy), one per probe, for the particles as they are now."""
-        P, c = model.particles, model.c
+    def sample(self, P, c):
+        """Rows (name, x, y, p, ux, uy), one per probe, for the particles P as they are now
+        (c: the model's constants, for the kernel and the domain)."""
         pts = np.concatenate(self.lines)
         q = find_pairs(pts, P.x, c.r_e, c.h, c.kernel, c.box)
         owner = np.repeat(np.arange(len(pts)), np.diff(q.start))

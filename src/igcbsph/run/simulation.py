@@ -91,7 +91,7 @@ class Writers:
     def _meshes(self, series, model, part_ids, t):
         """The cells of the given parts where they are now, with the integration-point pressure."""
         B = model.boundary
-        p_wall = getattr(model, "p_wall", np.zeros(B.size))
+        p_wall = model.p_wall
         pts, cells, pressure = [], [], []
         offset = 0
         for k in part_ids:
@@ -121,7 +121,7 @@ class Writers:
 
     def probe_rows(self, model):
         if self.probes:
-            for row in self.probes.sample(model):
+            for row in self.probes.sample(model.particles, model.c):
                 self.probes_csv.row([model.step, model.time, *row])
 
     def flush(self, sync=False):
@@ -269,7 +269,7 @@ class Simulation:
             "poisson_iterations": [int(i) for i in self.stats.poisson_iterations],
             "dt_limits": self.limits,
         }
-        checkpoint.save(self.out / checkpoint.NAME, self.model, to_dict(self.cfg), extra)
+        checkpoint.save(self.out / checkpoint.NAME, self.model.state(), to_dict(self.cfg), extra)
 
     def _record(self, report):
         for name, v in report.phases.items():

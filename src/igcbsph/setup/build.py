@@ -9,8 +9,10 @@ from ..fluid.kernels import KERNEL_IDS, lattice_distances, lattice_sum, smoothin
 from ..fluid.neighbours import Box
 from ..fluid.particles import from_regions
 from ..model import Constants, Model
+from ..pressure.solvers import SolverSettings
 from ..walls.boundary import assemble, covered, overlapping
 from ..walls.container import fills_container
+from ..walls.ghosts import GHOST_IDS
 from .checks import check_inside_domain, check_periodic_lengths, check_regions_in_tanks
 from .parts import bodies_from_config, walls_from_config
 from .relax import free_surface_of_lattice, relax
@@ -51,11 +53,12 @@ def build_model(cfg, relaxation=True) -> Model:
     filled = c.beta > 0.0 and fills_container(particles.x, parts, c.box, c.l0)
     if filled:
         c = replace(c, beta=0.0, surface_neighbours=0.0)  # no free surface anywhere
-    model = Model(particles, c, cfg.poisson, boundary, cfg.igcb, bodies, cfg.coupling)
+    model = Model(particles, c, solver_settings(cfg.poisson), boundary, bodies)
     model.fills_container = filled
     if relaxation and boundary is not None and cfg.fluid.relaxation_steps > 0 and removed > 0:
         frozen = free_surface_of_lattice(lattice_x, lattice_m, boundary, c)[~hit]
-        relax(model, frozen, cfg.fluid.relaxation_steps)
+        relax(c, model.particles, model.boundary, frozen, cfg.fluid.relaxation_steps)
+        model.update_neighbours()
     model.removed_at_setup = removed
     return model
 
@@ -87,4 +90,18 @@ def constants_from(cfg) -> Constants:
         shifting_taylor=cfg.shifting.velocity == "taylor",
         shifting_peak=cfg.shifting.form == "peak",
         surface_neighbours=cfg.isph.surface_neighbours * (len(lattice_distances(1.0, cfg.kernel.radius)) - 1) if cfg.isph.beta > 0 else 0.0,
+        ghost=GHOST_IDS[cfg.igcb.ghost],
+        copy_divergence=cfg.igcb.divergence_velocity == "copy",
+        neumann=cfg.igcb.neumann,
+        wall_fit=cfg.igcb.projection_velocity == "wall",
+        dry_pressure=cfg.igcb.dry_pressure,
+        wall_gap=cfg.igcb.keep_out * l0,
+        implicit_bodies=cfg.coupling.scheme == "implicit",
+        normal_torque=cfg.coupling.torque == "normal",
     )
+
+
+def solver_settings(poisson) -> SolverSettings:
+    """The [poisson] table as the solvers take it."""
+    return SolverSettings(poisson.solver, poisson.preconditioner, poisson.tolerance, poisson.max_iterations,
+                          poisson.preconditioner_reuse)

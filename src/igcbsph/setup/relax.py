@@ -12,14 +12,13 @@ from ..walls import operators as wop
 from ..walls.surface import inside
 
 
-def kernel_sum_gradient(model):
+def kernel_sum_gradient(c, P, B):
     """grad_i of sum_j V_j W_ij + sum_k w_k W_ik (fluid plus wall part), V_j = m_j / rho0."""
-    P, c, B = model.particles, model.c, model.boundary
-    q = model.pairs
+    q = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True)
     vol = P.m / c.rho0
     grad = -op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, vol, np.ones(P.n), np.full(P.n, 0.5))
     if B:
-        wq = model.wpairs
+        wq = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box)
         reaction = np.zeros((B.size, 2))
         # (p_k + p_i) = 1 and rho_i = 1 turn the wall pressure term into -sum_k w_k grad W_ik
         grad -= wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, np.full(B.size, 0.5), np.full(P.n, 0.5),
@@ -38,11 +37,11 @@ def free_surface_of_lattice(x_all, m_all, boundary, c):
     return rho < c.beta * c.rho0
 
 
-def relax(model, frozen, iterations, step=0.1):
-    """Move the particles not frozen by -step h^2 grad(kernel sum), at most 0.05 l0 a move."""
-    P, c, B = model.particles, model.c, model.boundary
+def relax(c, P, B, frozen, iterations, step=0.1):
+    """Move the particles P not frozen by -step h^2 grad(kernel sum), at most 0.05 l0 a move,
+    and leave them at rest."""
     for _ in range(iterations):
-        grad = kernel_sum_gradient(model)
+        grad = kernel_sum_gradient(c, P, B)
         dr = -step * c.h**2 * grad
         mag = np.linalg.norm(dr, axis=1)
         dr *= np.minimum(1.0, 0.05 * c.l0 / np.maximum(mag, 1e-300))[:, None]
@@ -53,7 +52,5 @@ def relax(model, frozen, iterations, step=0.1):
                 bad = inside(x_new, B.part_segments(part))
                 x_new[bad] = P.x[bad]
         P.x = x_new
-        model.wrap_periodic()
-        model.update_neighbours()
+        c.box.wrap(P.x)
     P.u[:] = 0.0
-    return model

@@ -13,19 +13,20 @@ from .motion import point_kinematics
 from .surface import closest_points, inside
 
 
-def keep_out(model, x_old, dt, gap):
-    """Correct the particles that a step took into a wall or within `gap` of its surface."""
-    P, B = model.particles, model.boundary
-    wq = model.wpairs
+def keep_out(B, x, u, m, wpairs, r_e, gap, dt, reaction):
+    """Correct, in place, the particles at x (velocities u, masses m) that a step took into a
+    part of the boundary B or within `gap` of its surface; the impulses go into reaction.
+    wpairs: the particle-to-integration-point pairs. Returns how many were corrected."""
+    wq = wpairs
     near = np.nonzero(np.diff(wq.start) > 0)[0]  # particles with an integration point in reach
     if len(near) == 0:
         return 0
     moved = 0
     for part in B.parts:
         seg = B.part_segments(part)
-        x = P.x[near]
-        s, n, dist = closest_points(x, seg, search_radius=model.c.r_e)  # n = (x - s) / dist
-        into = inside(x, seg)
+        xn = x[near]
+        s, n, dist = closest_points(xn, seg, search_radius=r_e)  # n = (x - s) / dist
+        into = inside(xn, seg)
         bad = into | (dist < gap)
         if not bad.any():
             continue
@@ -35,15 +36,15 @@ def keep_out(model, x_old, dt, gap):
         v_wall, _ = point_kinematics(s[bad], part.ref0, part.state)
         vs = part.surface_velocity  # tangential only, as in Boundary.place
         v_wall = v_wall + vs - (n_out @ vs)[:, None] * n_out
-        rel = P.u[idx] - v_wall
+        rel = u[idx] - v_wall
         un = np.sum(rel * n_out, axis=1)
         du = -np.minimum(un, 0.0)[:, None] * n_out  # remove the approach, keep the rest
-        P.x[idx] = s[bad] + gap * n_out
-        P.u[idx] += du
+        x[idx] = s[bad] + gap * n_out
+        u[idx] += du
         # the impulse m du goes to the nearest integration point as the opposite reaction
         for i, d in zip(idx, du):
             a, b = wq.start[i], wq.start[i + 1]
             k = wq.j[a + int(np.argmin(wq.r[a:b]))]
-            model.reaction[k] -= P.m[i] * d / dt
+            reaction[k] -= m[i] * d / dt
         moved += len(idx)
     return moved
