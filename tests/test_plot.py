@@ -99,7 +99,7 @@ def test_snapshot_panels_share_one_colour_scale_over_the_chosen_snapshots(run):
     picked = plot.pick_snapshots([t for t, _ in index], [0.004, 0.019])
     assert picked == [1, 4]
     snaps = [plot.read_particles(*index[k]) for k in picked]
-    meshes = [plot.meshes_at({"walls": read_pvd(run / "walls.pvd")}, s.t) for s in snaps]
+    meshes = [plot.meshes_at({"walls": read_pvd(run / "walls.pvd")}, s.time) for s in snaps]
     fig = plot.snapshots_figure(snaps, meshes, 0.02)
 
     pressure = [meshio.read(index[k][1]).point_data["pressure"] for k in picked]
@@ -120,7 +120,7 @@ def test_snapshot_panels_share_one_colour_scale_over_the_chosen_snapshots(run):
 def test_history_lines_are_the_tables_columns(run):
     rows = np.genfromtxt(run / "bodies.csv", delimiter=",", names=True, dtype=None, encoding=None)
     table = plot.read_table(run / "bodies.csv", "body")
-    fig = plot.history_figure(table, plot.HISTORIES["body_forces.png"][2])
+    fig = plot.history_figure(table, plot.HISTORIES["body_forces.png"][1])
     for ax, col in zip(fig.axes, ["fx", "fy", "torque"]):
         (line,) = ax.get_lines()
         np.testing.assert_allclose(line.get_xdata(), rows["time"])

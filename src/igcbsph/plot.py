@@ -1,73 +1,42 @@
 """Figures of a run's output folder: pressure snapshots as in the paper's Fig. 3, histories, a movie."""
 
-import csv
-import json
-from dataclasses import dataclass
 from pathlib import Path
-from xml.etree.ElementTree import ParseError
 
-import meshio
 import numpy as np
 
 from .errors import CaseError
-from .run.output import read_pvd
+from .run.results import (
+    Snapshot,
+    Snapshots,
+    read_index,
+    read_results,
+    read_snapshot,
+    read_table,  # noqa: F401  (plot.read_table, as it was before run.results)
+    read_vtu,
+)
 
 PAPER_TIMES = (0.5, 1.0, 1.5, 2.0)  # Fig. 3: four snapshots 0.5 s apart
 MESH_SERIES = {"walls": ("0.85", "0.6"), "bodies": ("0.7", "0.45")}  # face, edge grey
-HISTORIES = {  # figure: (table, name column, [(column, axis label)])
-    "bodies.png": ("bodies.csv", "body", [("x", "x [m]"), ("y", "y [m]"), ("theta", "theta [rad]")]),
-    "body_forces.png": ("bodies.csv", "body", [("fx", "fx [N/m]"), ("fy", "fy [N/m]"), ("torque", "torque [N m/m]")]),
-    "walls.png": ("walls.csv", "wall", [("fx", "fx [N/m]"), ("fy", "fy [N/m]"), ("torque", "torque [N m/m]")]),
-    "probes.png": ("probes.csv", "probe", [("p", "p [Pa]"), ("y", "y [m] (gauge: surface)")]),
+HISTORIES = {  # figure: (table of the Results, [(column, axis label)])
+    "bodies.png": ("bodies", [("x", "x [m]"), ("y", "y [m]"), ("theta", "theta [rad]")]),
+    "body_forces.png": ("bodies", [("fx", "fx [N/m]"), ("fy", "fy [N/m]"), ("torque", "torque [N m/m]")]),
+    "walls.png": ("walls", [("fx", "fx [N/m]"), ("fy", "fy [N/m]"), ("torque", "torque [N m/m]")]),
+    "probes.png": ("probes", [("p", "p [Pa]"), ("y", "y [m] (gauge: surface)")]),
 }
 DPI = 150
 
 
-@dataclass
-class Snapshot:
-    """The particles at one output time."""
-
-    t: float
-    x: np.ndarray  # (n, 2) positions [m]
-    p: np.ndarray  # (n,) pressure [Pa]
-
-
-# --- reading ---------------------------------------------------------------------------------
-
-
-def snapshot_index(out: Path, name: str, required=False) -> list[tuple[float, Path]]:
-    """(time, vtu path) of the series OUT/NAME.pvd; [] where it is absent and not required."""
-    path = Path(out) / f"{name}.pvd"
-    if not path.is_file():
-        if required:
-            raise CaseError(f"{out}: no {name}.pvd here; is it a run's output folder?")
-        return []
-    try:
-        index = read_pvd(path)
-    except (ParseError, TypeError, ValueError) as exc:
-        raise CaseError(f"{path}: not a readable PVD file: {exc}") from None
-    if required and not index:
-        raise CaseError(f"{path}: lists no snapshots")
-    return index
-
-
-def _read_vtu(path: Path):
-    try:
-        return meshio.read(path)
-    except Exception as exc:  # meshio raises many kinds; the user needs the file and the reason
-        raise CaseError(f"{path}: cannot be read: {exc}") from None
+# --- reading (the files themselves are read by run.results) -----------------------------------
 
 
 def read_particles(t: float, path: Path) -> Snapshot:
-    mesh = _read_vtu(path)
-    if "pressure" not in mesh.point_data:
-        raise CaseError(f"{path}: no point data 'pressure'")
-    return Snapshot(t, np.asarray(mesh.points[:, :2], float), np.asarray(mesh.point_data["pressure"], float))
+    """The particles of one snapshot file, at time t."""
+    return read_snapshot(path, t)
 
 
 def read_cells(path: Path) -> list[np.ndarray]:
     """The cells of a wall or body mesh as polygons, one (cells, corners, 2) array per cell type."""
-    mesh = _read_vtu(path)
+    mesh = read_vtu(path)
     xy = mesh.points[:, :2]
     return [xy[block.data] for block in mesh.cells if block.type in ("quad", "triangle")]
 
@@ -76,42 +45,13 @@ def nearest(index: list[tuple[float, Path]], t: float) -> Path:
     return index[int(np.argmin([abs(s - t) for s, _ in index]))][1]
 
 
-def read_table(path: Path, key: str, needed=()) -> dict[str, dict[str, np.ndarray]]:
-    """A per-step CSV table as {name: {column: values}}, grouped by the column `key` in order seen."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    for col in (key, "time", *needed):
-        if not rows or col not in rows[0]:
-            raise CaseError(f"{path}: no column '{col}' in its header")
-    header, k = rows[0], rows[0].index(key)
-    columns = [c for c in header if c != key]
-    groups: dict[str, list] = {}
-    for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):  # a row cut short by a crash mid-write
-            continue
-        try:
-            values = [float(v) if v else np.nan for i, v in enumerate(row) if i != k]
-        except ValueError:
-            raise CaseError(f"{path}: line {line}: a value is not a number") from None
-        groups.setdefault(row[k], []).append(values)
-    return {name: dict(zip(columns, np.array(v).T)) for name, v in groups.items()}
-
-
-def read_run(out: Path) -> dict:
-    """run.json, or {} where it is missing or unreadable (the figures need only a title and l0)."""
-    try:
-        return json.loads((Path(out) / "run.json").read_text())
-    except (OSError, ValueError):
-        return {}
-
-
-def spacing(run: dict, snapshot_path: Path) -> float:
+def spacing(run: dict, particles: Snapshots) -> float:
     """l0 from the case, else from the particles: mass per unit length is rho0 l0^2."""
     try:
         return float(run["case"]["fluid"]["spacing"])
     except (KeyError, TypeError, ValueError):
-        mesh = _read_vtu(snapshot_path)
-        return float(np.sqrt(np.median(mesh.point_data["mass"] / mesh.point_data["density"])))
+        first = particles[0]
+        return float(np.sqrt(np.median(first.m / first.rho)))
 
 
 # --- choosing ---------------------------------------------------------------------------------
@@ -197,7 +137,7 @@ def draw_panel(ax, snap: Snapshot, meshes: dict, l0: float, norm, limits):
     ax.set_xlim(limits[0], limits[1])
     ax.set_ylim(limits[2], limits[3])
     ax.set_aspect("equal")
-    ax.set_title(f"t = {snap.t:.3g} s")
+    ax.set_title(f"t = {snap.time:.3g} s")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     return discs
@@ -256,32 +196,31 @@ def movie_writer(path: Path, fps: int):
     raise CaseError(f"{path}: a movie is .gif or .mp4, not '{path.suffix}'")
 
 
-def write_movie(path: Path, index, mesh_indices: dict, l0: float, title=""):
+def write_movie(path: Path, particles: Snapshots, mesh_indices: dict, l0: float, title=""):
     """Every pressure snapshot as a frame, on one colour scale; real time where it allows."""
     from matplotlib.colors import Normalize
 
-    times = [t for t, _ in index]
+    times = particles.time
     writer = movie_writer(path, fps=_fps(times))
     lo, hi, box = np.inf, -np.inf, []
-    for t, vtu in index:  # first pass: the colour scale and the extent of the whole run
-        snap = read_particles(t, vtu)
+    for snap in particles:  # first pass, one snapshot at a time: the colour scale and the extent
         p0, p1 = pressure_limits([snap])
         lo, hi = min(lo, p0), max(hi, p1)
-        box.append(bounds([snap], [meshes_at(mesh_indices, t)], l0))
+        box.append(bounds([snap], [meshes_at(mesh_indices, snap.time)], l0))
     box = np.array(box)
     limits = (box[:, 0].min(), box[:, 1].max(), box[:, 2].min(), box[:, 3].max())
     norm = Normalize(lo, hi)
     aspect = (limits[3] - limits[2]) / (limits[1] - limits[0])
     fig = _figure(figsize=(6.0, 6.0 * aspect + 0.6))
     ax = fig.add_subplot()
-    discs = draw_panel(ax, read_particles(*index[0]), meshes_at(mesh_indices, times[0]), l0, norm, limits)
+    discs = draw_panel(ax, particles[0], meshes_at(mesh_indices, times[0]), l0, norm, limits)
     fig.colorbar(discs, ax=ax, label="pressure [Pa]", shrink=0.9)
     if title:
         fig.suptitle(title)
     with writer.saving(fig, str(path), dpi=100):
-        for t, vtu in index:
+        for snap in particles:
             ax.clear()
-            draw_panel(ax, read_particles(t, vtu), meshes_at(mesh_indices, t), l0, norm, limits)
+            draw_panel(ax, snap, meshes_at(mesh_indices, snap.time), l0, norm, limits)
             writer.grab_frame()
     return path
 
@@ -300,36 +239,32 @@ def make_figures(out: Path, times: list[float] | None = None, movie: str | None 
                  dest: Path | None = None) -> list[Path]:
     """Write the figures of the run in OUT to DEST (default OUT/figures); return their paths."""
     out = Path(out)
-    if not out.is_dir():
-        raise CaseError(f"{out}: no such folder")
-    index = snapshot_index(out, "particles", required=True)
+    res = read_results(out)  # a bad folder, index, table or run.json fails before any drawing
     dest = Path(dest) if dest is not None else out / "figures"
     _require_matplotlib()
     movie_path = None
     if movie:
         movie_path = Path(movie) if Path(movie).is_absolute() else dest / movie
         movie_writer(movie_path, fps=1)  # a wrong suffix or a missing ffmpeg fails before any drawing
-    picked = pick_snapshots([t for t, _ in index], times)
+    picked = pick_snapshots(res.particles.time, times)
     for folder in {dest, movie_path.parent if movie_path else dest}:
         try:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise CaseError(f"{folder}: figure folder cannot be created: {exc.strerror}") from None
 
-    run = read_run(out)
-    title = run.get("case", {}).get("case", {}).get("name", out.name)
-    l0 = spacing(run, index[0][1])
-    mesh_indices = {name: snapshot_index(out, name) for name in MESH_SERIES}
-    snaps = [read_particles(*index[k]) for k in picked]
-    meshes = [meshes_at(mesh_indices, s.t) for s in snaps]
+    title = res.run.get("case", {}).get("case", {}).get("name", out.name)
+    l0 = spacing(res.run, res.particles)
+    mesh_indices = {name: read_index(out, name) for name in MESH_SERIES}
+    snaps = [res.particles[k] for k in picked]
+    meshes = [meshes_at(mesh_indices, s.time) for s in snaps]
     written = [_save(snapshots_figure(snaps, meshes, l0, title), dest / "snapshots.png")]
-    for png, (table, key, columns) in HISTORIES.items():
-        if (out / table).is_file():
-            rows = read_table(out / table, key, [c for c, _ in columns])
-            if rows:
-                written.append(_save(history_figure(rows, columns, title), dest / png))
+    for png, (table, columns) in HISTORIES.items():
+        rows = {name: vars(t) for name, t in getattr(res, table).items()}
+        if rows:
+            written.append(_save(history_figure(rows, columns, title), dest / png))
     if movie_path is not None:
-        written.append(write_movie(movie_path, index, mesh_indices, l0, title))
+        written.append(write_movie(movie_path, res.particles, mesh_indices, l0, title))
     return written
 
 
