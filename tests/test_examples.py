@@ -1,5 +1,6 @@
-"""Every example case file is valid and builds (the figures they produce are tested elsewhere)."""
+"""Every example case file is valid, builds and runs (the figures they produce are tested elsewhere)."""
 
+import numpy as np
 import pytest
 
 from helpers import EXAMPLES
@@ -9,15 +10,23 @@ from igcbsph.setup.build import build_model
 CASES = sorted(p.name for p in EXAMPLES.glob("*.toml"))
 
 
+def coarse(name, *overrides):
+    """The example coarser than it is (the spacing doubled, 5 relaxation steps) to keep the tests
+    quick; walls stay r_e thick."""
+    cfg = config.load(EXAMPLES / name)
+    return config.load(EXAMPLES / name, [f"fluid.spacing={2 * cfg.fluid.spacing}", "fluid.relaxation_steps=5", *overrides])
+
+
 def test_the_examples_are_there():
+    """The examples the docs and other tests name are packaged."""
     assert {"cylinder_drop.toml", "taylor_green.toml", "elliptical_drop.toml", "hydrostatic_tank.toml"} <= set(CASES)
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_example_loads_and_builds(name):
+    """The case file loads and, coarsened, builds a model with fluid in it; dt <= end, output > 0."""
     cfg = config.load(EXAMPLES / name)
-    # coarser than the example (the spacing doubled) to keep this quick; walls stay r_e thick
-    model = build_model(config.load(EXAMPLES / name, [f"fluid.spacing={2 * cfg.fluid.spacing}", "fluid.relaxation_steps=5"]))
+    model = build_model(coarse(name))
     assert model.particles.n > 0
     assert cfg.time.dt <= cfg.time.end and cfg.output.every > 0
 
@@ -34,3 +43,83 @@ def test_example_holds_only_physics(name):
 
     tables = set(tomllib.loads((EXAMPLES / name).read_text()))
     assert tables <= PHYSICS_TABLES, f"{name} sets {sorted(tables - PHYSICS_TABLES)}"
+
+
+# -- every example runs ---------------------------------------------------------------------
+
+STEPS = 15
+AUDIT = 1e-10  # the momentum audit's tolerance, of the sum of the magnitudes it balances
+
+# every example as it is, and the submerged body released at once and heavier (as it is, it is
+# held for the first 0.5 s, so over these steps it does not move)
+RUNS = [pytest.param(name, (), id=name.removesuffix(".toml")) for name in CASES] + [
+    pytest.param("submerged_body.toml", ("body.0.release=0", "body.0.density=1200"), id="submerged_body-released"),
+]
+
+
+def momentum(model):
+    """Linear momentum of the fluid and the bodies the fluid moves."""
+    P = model.particles
+    total = (P.m[:, None] * P.u).sum(axis=0)
+    for b in model.dynamic_bodies:
+        total = total + b.mass * b.v
+    return total
+
+
+def audited_step(cfg, model):
+    """Advance one step of dt; return (change, expected, scale) of the fluid + dynamic-body momentum.
+
+    expected = dt (weight of the fluid and of the dynamic bodies - the fluid's force on every part
+    that is not a dynamic body (fixed and sliding walls, prescribed bodies) + the fluid's internal
+    force). A dynamic body's degree of freedom held now (before its release, or not free in the
+    case) is a support: its weight and the fluid's force on it leave that component out of the
+    body's momentum, so that component of the force counts as a wall's (and of its weight not at
+    all). scale: the sum of the magnitudes the balance is made of, dt (|weight| + |each part's
+    force| + |internal force|) + sum m |du| over the particles and dynamic bodies (the pair forces
+    cancel to the round-off of this last sum, the only scale of a periodic case without walls)."""
+    P = model.particles
+    dt = cfg.time.dt
+    g = np.array(cfg.physics.gravity, dtype=float)
+    n, u0 = P.n, P.u.copy()
+    v0 = [b.v.copy() for b in model.dynamic_bodies]
+    before = momentum(model)
+    model.advance(dt)
+    assert P.n == n, "particles were added or removed"
+    fluid_weight = P.m.sum() * g
+    force = fluid_weight + model.internal_force
+    magnitudes = np.abs(fluid_weight).sum() + np.abs(model.internal_force).sum()
+    dynamic = {b.part for b in model.dynamic_bodies}
+    for part, f in enumerate(model.forces):
+        magnitudes += np.abs(f[:2]).sum()
+        if part not in dynamic:
+            force = force - np.array(f[:2])
+    for b in model.dynamic_bodies:
+        free = b.active[:2]
+        force = force + np.where(free, b.mass * g, -np.array(model.forces[b.part][:2]))
+        magnitudes += np.abs(b.mass * g).sum()
+    kicks = (P.m * np.linalg.norm(P.u - u0, axis=1)).sum()
+    kicks += sum(b.mass * np.linalg.norm(b.v - v) for b, v in zip(model.dynamic_bodies, v0))
+    return momentum(model) - before, dt * force, dt * magnitudes + kicks
+
+
+@pytest.mark.parametrize("name, overrides", RUNS)
+def test_example_runs_finite_inside_and_conserving_momentum(name, overrides):
+    """The coarsened example runs 15 steps of its dt. After every step: x, u, p and rho are
+    finite, every particle is inside [domain.lower, domain.upper], and the momentum of the fluid
+    and the dynamic bodies changed by dt (weight - force on the walls and prescribed bodies +
+    internal force) (audited_step), to 1e-10 of the sum of the magnitudes balanced."""
+    cfg = coarse(name, *overrides)
+    model = build_model(cfg)
+    P = model.particles
+    lower, upper = np.array(cfg.domain.lower), np.array(cfg.domain.upper)
+    for step in range(1, STEPS + 1):
+        change, expected, scale = audited_step(cfg, model)
+        for field in ("x", "u", "p", "rho"):
+            assert np.isfinite(getattr(P, field)).all(), f"step {step}: {field} is not finite"
+        out = np.any((P.x < lower) | (P.x > upper), axis=1)
+        assert not out.any(), f"step {step}: {int(out.sum())} particles outside the domain, e.g. {P.x[np.argmax(out)]}"
+        residual = np.abs(change - expected).max()
+        assert residual <= AUDIT * scale, (
+            f"step {step}: d(momentum) = {change}, dt (external + internal force) = {expected}, "
+            f"residual {residual:.3e} = {residual / scale:.2e} of {scale:.3e}"
+        )
