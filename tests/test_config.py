@@ -134,7 +134,7 @@ def test_missing_region_and_missing_file(tmp_path):
     msg = error(tmp_path / "nothing.toml")
     assert "not found" in msg
     msg = error(tmp_path)  # a folder is not a case file
-    assert "cannot be read" in msg
+    assert "is a folder, not a case file" in msg
 
 
 @pytest.mark.parametrize(

@@ -4,16 +4,17 @@ The layers, bottom to top: the errors, the case file, the fluid, the walls, the 
 system, the bodies, the model's step, the set-up, the driver and its writers, then the
 figures and the command line. A module may import from its own subpackage and from layers
 below it. An import of the package inside a function hides an upward import from a reader (and
-a cycle from Python until it runs); only the command line does it, so that `igcbsph defaults`
-and its error paths start without loading the numerics.
+a cycle from Python until it runs); only the command line and the package's API do it, so that
+`igcbsph defaults` and the error paths start without loading the numerics (numba). Third-party
+imports inside a function (the figures' matplotlib, an optional dependency) are allowed.
 """
 
 import ast
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "igcbsph"
+LAZY_ALLOWED = {"cli", ""}  # the command line and the package's __init__ (see above)
 LAYERS = ["errors", "config", "fluid", "walls", "pressure", "bodies", "model", "setup", "run", "plot", "cli"]
-LAZY_ALLOWED = {"cli"}  # see the module docstring
 
 
 def layer_of(module):
@@ -43,7 +44,11 @@ def package_imports(path):
                     if child.module:
                         found.append((target, child.lineno, in_function))
                     else:
-                        found.extend(((f"{target}.{a.name}" if target else a.name), child.lineno, in_function) for a in child.names)
+                        for a in child.names:
+                            dotted = f"{target}.{a.name}" if target else a.name
+                            # a name of the package's own API (its __init__), not a module
+                            is_module = (SRC / dotted.replace(".", "/")).with_suffix(".py").exists() or (SRC / dotted.replace(".", "/")).is_dir()
+                            found.append((dotted if is_module else (target or "") + (f":{a.name}" if not target else ""), child.lineno, in_function))
                 elif child.module and child.module.split(".")[0] == "igcbsph":
                     found.append((child.module.removeprefix("igcbsph").lstrip("."), child.lineno, in_function))
             elif isinstance(child, ast.Import):
@@ -73,7 +78,10 @@ def test_imports_point_down_the_layers():
             continue
         rank = LAYERS.index(layer_of(name))
         for target, line, _ in package_imports(path):
-            if target in ("", "__version__"):  # the version, from the package's top
+            if target in ("", "__version__", ":__version__"):  # the version, from the package's top
+                continue
+            if target.startswith(":"):  # the package's API (Simulation, example, ...): only the CLI sits on it
+                assert layer_of(name) == "cli", f"{path.relative_to(SRC)}:{line} imports {target[1:]} from the package's API"
                 continue
             other = layer_of(target)
             assert other in LAYERS, f"{path.relative_to(SRC)}:{line} imports {target}, in no layer"
@@ -83,8 +91,7 @@ def test_imports_point_down_the_layers():
 
 def test_no_package_import_inside_a_function():
     for path in modules():
-        name = module_name(path)
-        if name and layer_of(name) in LAZY_ALLOWED:
+        if module_name(path) in LAZY_ALLOWED or layer_of(module_name(path)) in LAZY_ALLOWED:
             continue
         lazy = [(t, line) for t, line, inside in package_imports(path) if inside]
         assert not lazy, f"{path.relative_to(SRC)} imports {lazy[0][0]} inside a function (line {lazy[0][1]})"

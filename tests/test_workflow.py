@@ -175,6 +175,9 @@ def test_resume_refuses_a_changed_case_and_a_missing_checkpoint(tmp_path):
     with pytest.raises(CaseError, match="fluid.viscosity"):
         Simulation(cfg, out, quiet=True, resume=True)
     cfg = config.load(CASE, [*SETS, "time.end=0.01"])
+    with pytest.raises(CaseError, match="no such output folder"):
+        Simulation(cfg, tmp_path / "missing", quiet=True, resume=True)
+    (tmp_path / "empty").mkdir()
     with pytest.raises(CaseError, match="no checkpoint"):
         Simulation(cfg, tmp_path / "empty", quiet=True, resume=True)
 

@@ -1,21 +1,14 @@
 """The command line: igcbsph run | check | defaults. Errors reach the user as one line."""
 
 import argparse
-import os
 import shlex
 import sys
-from importlib import resources
 from pathlib import Path
 
-from . import __version__
+from . import __version__, config, example
 from .errors import CaseError, RunFailure
 
 DEFAULT_CASE = "cylinder_drop.toml"
-RUN_FILES = ("run.json", "particles.pvd", "checkpoint.npz")
-
-
-def packaged_case(name):
-    return Path(str(resources.files("igcbsph") / "examples" / name))
 
 
 def parser():
@@ -47,9 +40,7 @@ def main(argv=None):
     args = parser().parse_args(argv)
     try:
         if args.command == "defaults":
-            from .config import defaults_text
-
-            sys.stdout.write(defaults_text())
+            sys.stdout.write(config.defaults_text())
             return 0
         if args.command == "check":
             return cmd_check(args)
@@ -68,10 +59,7 @@ def main(argv=None):
 
 
 def load_case(args):
-    from . import config
-
-    path = Path(args.case) if args.case else packaged_case(DEFAULT_CASE)
-    return config.load(path, args.set)
+    return config.load(Path(args.case) if args.case else example(DEFAULT_CASE), args.set)
 
 
 def cmd_check(args):
@@ -108,38 +96,22 @@ def cmd_plot(args):
     return 0
 
 
-def prepare_out(out: Path, overwrite: bool):
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CaseError(f"{out}: output folder cannot be created: {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise CaseError(f"{out}: output folder is not writable")
-    held = [f for f in RUN_FILES if (out / f).exists()]
-    if held and not overwrite:
-        raise CaseError(f"{out}: holds the results of another run ({held[0]}); use --overwrite or another --out")
-    if overwrite:
-        for pattern in ("particles*", "walls*", "bodies*", "probes.csv", "checkpoint.npz*", "log.txt", "run.json"):
-            for f in out.glob(pattern):
-                f.unlink()
-
-
 def cmd_run(args):
     from .run.simulation import Simulation
 
     cfg = load_case(args)
     if args.max_wall_time is not None and args.max_wall_time <= 0:
         raise CaseError(f"--max-wall-time {args.max_wall_time:g}: must be > 0 seconds")
+    out = None
     if args.resume:
         out = Path(args.resume)
         if args.out and Path(args.out).resolve() != out.resolve():
             raise CaseError(f"--out {args.out} and --resume {args.resume} name different folders")
-        if not out.is_dir():
-            raise CaseError(f"{out}: no such output folder to resume")
-    else:
-        out = Path(args.out) if args.out else Path("out") / cfg.case.name
-        prepare_out(out, args.overwrite)
-    sim = Simulation(cfg, out, quiet=args.quiet, resume=bool(args.resume), max_wall_time=args.max_wall_time)
+    elif args.out:
+        out = Path(args.out)
+    sim = Simulation(cfg, out, quiet=args.quiet, resume=bool(args.resume), max_wall_time=args.max_wall_time,
+                     overwrite=args.overwrite)
+    out = sim.out
     if not args.quiet:
         where = f"from step {sim.model.step} " if args.resume else ""
         print(f"igcbsph {__version__}: {cfg.case.name}, {sim.model.particles.n} particles {where}-> {out}")

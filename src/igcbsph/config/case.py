@@ -1,6 +1,8 @@
 """The case file: every key, its default and its check, read once into frozen configuration."""
 
+import copy
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -415,24 +417,35 @@ def apply_override(table: dict, dotted: str, value, where: str):
             node = node.setdefault(part, {})
 
 
-def load(path, overrides=()) -> Config:
-    """Read, override (KEY=VALUE strings) and validate a case file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise CaseError(f"{path}: case file not found") from None
-    except OSError as exc:
-        raise CaseError(f"{path}: cannot be read: {exc.strerror}") from None
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"{path}: malformed TOML: {exc}") from None
-    for item in overrides:
-        if "=" not in item:
-            raise CaseError(f"{path}: --set {item}: expected KEY=VALUE")
-        k, v = item.split("=", 1)
-        apply_override(table, k.strip(), parse_value(v.strip()), str(path))
+def load(source, overrides=()) -> Config:
+    """Read, override and validate a case: source is a case file's path or a dict shaped like
+    one ({"fluid": {"spacing": 0.01}, ...}); overrides are KEY=VALUE strings (as --set takes
+    them) or a dict of dotted keys and values ({"fluid.spacing": 0.01})."""
+    if isinstance(source, Mapping):
+        table, path = copy.deepcopy(dict(source)), Path("case")
+    else:
+        path = Path(source)
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            raise CaseError(f"{path}: case file not found") from None
+        except IsADirectoryError:
+            raise CaseError(f"{path}: is a folder, not a case file") from None
+        except OSError as exc:
+            raise CaseError(f"{path}: cannot be read: {exc.strerror}") from None
+        try:
+            table = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise CaseError(f"{path}: malformed TOML: {exc}") from None
+    if isinstance(overrides, Mapping):
+        for k, v in overrides.items():
+            apply_override(table, str(k).strip(), _toml_like(v), str(path))
+    else:
+        for item in overrides:
+            if "=" not in item:
+                raise CaseError(f"{path}: --set {item}: expected KEY=VALUE")
+            k, v = item.split("=", 1)
+            apply_override(table, k.strip(), parse_value(v.strip()), str(path))
     for group in ("wall", "body"):
         for item in table.get(group, []) if isinstance(table.get(group), list) else []:
             mesh = item.get("mesh") if isinstance(item, dict) else None
@@ -440,6 +453,14 @@ def load(path, overrides=()) -> Config:
                 # mesh files are named relative to the case file
                 mesh["file"] = str((path.parent / mesh["file"]).resolve())
     return build(Config, table, f"{path}:")
+
+
+def _toml_like(v):
+    """A Python value as TOML would have given it: tuples and arrays as lists."""
+    if isinstance(v, (tuple, list)) or hasattr(v, "tolist"):
+        v = v.tolist() if hasattr(v, "tolist") else v
+        return [_toml_like(x) for x in v] if isinstance(v, (tuple, list)) else v
+    return v
 
 
 def defaults_text() -> str:

@@ -7,6 +7,8 @@ from pathlib import Path
 import meshio
 import numpy as np
 
+from ..errors import CaseError
+
 
 def atomic_write_text(path: Path, text: str):
     """Write to a temporary file and rename it over path, so a crash never leaves half a file."""
@@ -115,3 +117,24 @@ def _plain(v):
     if isinstance(v, (np.floating, np.integer, np.bool_)):
         return v.item()
     raise TypeError(f"cannot write {type(v)} to JSON")
+
+
+RUN_FILES = ("run.json", "particles.pvd", "checkpoint.npz")
+
+
+def prepare_out(out: Path, overwrite: bool):
+    """A writable output folder for a fresh run: an earlier run's results there are an error,
+    or with overwrite removed."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CaseError(f"{out}: output folder cannot be created: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise CaseError(f"{out}: output folder is not writable")
+    held = [f for f in RUN_FILES if (out / f).exists()]
+    if held and not overwrite:
+        raise CaseError(f"{out}: holds the results of another run ({held[0]}); overwrite it (--overwrite) or choose another folder (--out)")
+    if overwrite:
+        for pattern in ("particles*", "walls*", "bodies*", "probes.csv", "checkpoint.npz*", "log.txt", "run.json"):
+            for f in out.glob(pattern):
+                f.unlink()

@@ -22,7 +22,7 @@ from ..setup.checks import (
 )
 from ..walls.motion import place
 from . import checkpoint
-from .output import CsvLog, SnapshotSeries, particle_cells, write_json
+from .output import CsvLog, SnapshotSeries, particle_cells, prepare_out, write_json
 from .probes import Probes
 from .progress import Progress, RunLog
 
@@ -156,26 +156,39 @@ class StopRequests:
 
 
 class Simulation:
-    """Runs a model to cfg.time.end, writing a snapshot every cfg.output.every seconds and a
-    checkpoint every cfg.output.checkpoint steps; resume=True continues from OUT's checkpoint."""
+    """Runs a model to case.time.end, writing a snapshot every case.output.every seconds and a
+    checkpoint every case.output.checkpoint steps into `out` (default: out/CASE_NAME).
 
-    def __init__(self, cfg, out: Path, quiet=False, stream=sys.stdout, resume=False, max_wall_time=None):
-        self.cfg = cfg
-        self.out = Path(out)
+    run() takes every step; step() takes one, for scripts that look at the model in between
+    (`.model`), and writes what run() would. resume=True continues from out's checkpoint;
+    overwrite=True replaces the results of an earlier run there (else they are an error).
+    """
+
+    def __init__(self, case, out=None, quiet=False, stream=sys.stdout, resume=False, max_wall_time=None, overwrite=False):
+        self.cfg = case
+        self.out = Path(out) if out is not None else Path("out") / case.case.name
+        if not resume:
+            prepare_out(self.out, overwrite)
+        elif not self.out.is_dir():
+            raise CaseError(f"{self.out}: no such output folder to resume")
         self.quiet = quiet
         self.stream = stream
         self.resumed = resume
         self.max_wall_time = max_wall_time
+        self.stop_signal = None
         self.log = RunLog(self.out / "log.txt", append=resume, stream=sys.stderr)
-        self.log.header(__version__, cfg, resumed=resume)
+        self.log.header(__version__, case, resumed=resume)
         try:
             self._set_up(resume)
         except CaseError as exc:
             self.log.error(str(exc))
             raise
-        self.max_speed = cfg.guard.max_speed or 10.0 * self.limits["velocity_scale"]
-        self.probes = Probes(cfg.probe, cfg.fluid.spacing) if cfg.probe else None
+        self.max_speed = case.guard.max_speed or 10.0 * self.limits["velocity_scale"]
+        self.probes = Probes(case.probe, case.fluid.spacing) if case.probe else None
         self.cfl_warned = False
+        self.n_steps = int(round(case.time.end / case.time.dt))
+        self.writers = None
+        self.finished = False
 
     def _set_up(self, resume):
         """The model, and either the checkpoint's state or the checks of a fresh start."""
@@ -197,67 +210,92 @@ class Simulation:
             if self.model.removed_at_setup:
                 self.log.info(f"{self.model.removed_at_setup} particles inside a body or inside or within l0/2 of a wall removed at set-up")
 
-    def run(self):
-        cfg, model = self.cfg, self.model
-        dt = cfg.time.dt
-        n_steps = int(round(cfg.time.end / dt))
-        every = max(int(round(cfg.output.every / dt)), 1)
-        writers = Writers(self.out, model, self.probes, resume=(model.step, model.time) if self.resumed else None)
+    def _open(self):
+        """The writers, and for a fresh run the state at t = 0: once, before the first step."""
+        if self.writers is not None:
+            return
+        model = self.model
+        self.writers = Writers(self.out, model, self.probes, resume=(model.step, model.time) if self.resumed else None)
         if not self.resumed:
-            writers.snapshot(model, model.particles, 0.0)
-            writers.probe_rows(model)
+            self.writers.snapshot(model, model.particles, 0.0)
+            self.writers.probe_rows(model)
+            self._checkpoint(self.writers)
+        self.last_good, self.last_good_t = copy.deepcopy(model.particles), model.time
+        self.progress = Progress(self.stream, self.n_steps, model.step, quiet=self.quiet, log=self.log)
+        self.t_start = time.perf_counter()
+        self.wall_before = self.stats.wall_time
+        self.checkpointed = False
+
+    def step(self):
+        """One step: advance the model, check it, write its rows and, on their schedule, a
+        snapshot and a checkpoint. A failure leaves the last good state on disk and raises
+        RunFailure naming the step; the last step closes the run (run.json, log)."""
+        if self.finished:
+            raise RunFailure(f"the run in {self.out} has ended ({self.stats.status})")
+        self._open()
+        cfg, model, writers = self.cfg, self.model, self.writers
+        dt = cfg.time.dt
+        k = model.step + 1
+        try:
+            report = model.advance(dt)
+            self._record(report)
+            self._guard(model, k)
+        except RunFailure as exc:
+            failure = f"step {k} (t = {k * dt:.6g} s): {exc}"
+            self.log.error(f"run failed at {failure}")
+            if writers.particles.entries[-1][0] != self.last_good_t:
+                writers.particles_only(self.last_good, self.last_good_t)
+            self._finish("failed", failure, steps=k - 1)
+            raise RunFailure(failure) from None
+        writers.rows(model)
+        self.last_good, self.last_good_t = copy.deepcopy(model.particles), model.time
+        if k % max(int(round(cfg.output.every / dt)), 1) == 0 or k == self.n_steps:
+            writers.snapshot(model, model.particles, model.time)
+            writers.flush()
+        self.checkpointed = k % cfg.output.checkpoint == 0 or k == self.n_steps
+        if self.checkpointed:
+            self.stats.wall_time = self.wall_before + time.perf_counter() - self.t_start
             self._checkpoint(writers)
-        last_good, last_good_t = copy.deepcopy(model.particles), model.time
-        failure = None
-        progress = Progress(self.stream, n_steps, model.step, quiet=self.quiet, log=self.log)
-        t_start = time.perf_counter()
-        wall_before = self.stats.wall_time
-        k = model.step
+        self.progress.update(k, model.time, report.poisson.iterations)
+        if k >= self.n_steps:
+            self._finish("completed")
+        return report
+
+    def run(self):
+        """Every step to the end time, or until a stop request or the wall-clock limit
+        (checkpointed: resume=True goes on). Returns the run's RunStats."""
+        self._open()
+        model = self.model
         with StopRequests() as stop:
             try:
-                while model.step < n_steps:
-                    k = model.step + 1
-                    report = model.advance(dt)
-                    self._record(report)
-                    self._guard(model, k)
-                    writers.rows(model)
-                    last_good, last_good_t = copy.deepcopy(model.particles), model.time
-                    if k % every == 0 or k == n_steps:
-                        writers.snapshot(model, model.particles, model.time)
-                        writers.flush()
-                    checkpointed = k % cfg.output.checkpoint == 0 or k == n_steps
-                    if checkpointed:
-                        self.stats.wall_time = wall_before + time.perf_counter() - t_start
-                        self._checkpoint(writers)
-                    progress.update(k, model.time, report.poisson.iterations)
-                    over_time = self.max_wall_time is not None and time.perf_counter() - t_start >= self.max_wall_time
-                    if (stop.signal is not None or over_time) and k < n_steps:
-                        if not checkpointed:
-                            self._checkpoint(writers)
-                        self.stats.status = "stopped" if over_time else "interrupted"
+                while not self.finished and model.step < self.n_steps:
+                    self.step()
+                    over_time = self.max_wall_time is not None and time.perf_counter() - self.t_start >= self.max_wall_time
+                    if (stop.signal is not None or over_time) and not self.finished:
+                        if not self.checkpointed:
+                            self._checkpoint(self.writers)
                         why = "the wall-clock limit" if over_time else signal.Signals(stop.signal).name
-                        self.log.info(f"stopped by {why} after step {k} (t = {model.time:.6g} s); checkpoint written")
-                        break
-                else:
-                    self.stats.status = "completed"
-            except RunFailure as exc:
-                self.stats.status = "failed"
-                failure = f"step {k} (t = {k * dt:.6g} s): {exc}"
-                self.log.error(f"run failed at {failure}")
-                if writers.particles.entries[-1][0] != last_good_t:
-                    writers.particles_only(last_good, last_good_t)
+                        self.log.info(f"stopped by {why} after step {model.step} (t = {model.time:.6g} s); checkpoint written")
+                        self._finish("stopped" if over_time else "interrupted")
+                if not self.finished:
+                    self._finish("completed")
             finally:
-                progress.close()
-                writers.flush()
-                self.stats.wall_time = wall_before + time.perf_counter() - t_start
-                self.stats.steps = min(model.step, k) if failure is None else k - 1
-                self.write_run_json(failure)
-                self.log.info(f"{self.stats.status}: {self.stats.steps} steps, {self.stats.wall_time:.1f} s of wall time")
-                self.log.close()
-        if failure:
-            raise RunFailure(failure)
+                if not self.finished:  # a second stop request: the run ends as it is
+                    self._finish(self.stats.status)
         self.stop_signal = stop.signal
         return self.stats
+
+    def _finish(self, status, failure=None, steps=None):
+        """Close the run: flush the tables, write run.json, close the log."""
+        self.finished = True
+        self.stats.status = status
+        self.progress.close()
+        self.writers.flush()
+        self.stats.wall_time = self.wall_before + time.perf_counter() - self.t_start
+        self.stats.steps = self.model.step if steps is None else steps
+        self.write_run_json(failure)
+        self.log.info(f"{self.stats.status}: {self.stats.steps} steps, {self.stats.wall_time:.1f} s of wall time")
+        self.log.close()
 
     def _checkpoint(self, writers):
         """The tables synced to disk first, then the state: rows never lag their checkpoint."""
