@@ -1,5 +1,8 @@
 """Shared helpers of the validation tests: load an example, step it, measure."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -8,7 +11,15 @@ from igcbsph import config
 from igcbsph.setup.build import build_model
 from igcbsph.walls.surface import inside
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "igcbsph" / "examples"
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "src" / "igcbsph" / "examples"
+
+
+def igcbsph(*args, cwd, timeout=300):
+    """The command line as a user runs it: a subprocess (one numba thread), its exit code and output."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), NUMBA_NUM_THREADS="1")
+    return subprocess.run([sys.executable, "-m", "igcbsph.cli", *map(str, args)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
 
 
 def example_model(name, *overrides):

@@ -1,12 +1,10 @@
 """Every class of bad input, through the command line as a subprocess: one line on stderr
 naming the file, key or cell, exit code 2, no traceback, and no run started."""
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from helpers import igcbsph
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,10 +65,6 @@ MSH = (
 QUAD = "3 2 1 1 1 2 5 4"
 
 
-def igcbsph(*args, cwd):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), NUMBA_NUM_THREADS="1")
-    return subprocess.run([sys.executable, "-m", "igcbsph.cli", *map(str, args)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
 
 
 def one_line(proc, code=2):

@@ -1,20 +1,18 @@
 """The command line as a user meets it: a subprocess, its exit code, its output and its files."""
 
 import json
-import os
 import re
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import meshio
 import numpy as np
 import pytest
+from helpers import igcbsph
 
 from igcbsph.config import Region
-from igcbsph.run.output import read_pvd
 from igcbsph.fluid.particles import lattice
+from igcbsph.run.output import read_pvd
 
 ROOT = Path(__file__).resolve().parents[1]
 DROP = ROOT / "examples" / "elliptical_drop.toml"
@@ -40,12 +38,6 @@ every = 0.005
 """
 
 
-def igcbsph(*args, cwd):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-    return subprocess.run(
-        [sys.executable, "-m", "igcbsph.cli", *map(str, args)],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=120,
-    )
 
 
 def assert_one_line_error(proc):

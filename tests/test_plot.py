@@ -1,8 +1,6 @@
 """Figures of a run: the snapshots chosen, one colour scale, the histories, the movie, the CLI."""
 
-import os
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -12,8 +10,12 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from igcbsph import config  # noqa: E402
-from igcbsph import plot  # noqa: E402
+from helpers import igcbsph
+
+from igcbsph import (
+    config,  # noqa: E402
+    plot,  # noqa: E402
+)
 from igcbsph.errors import CaseError  # noqa: E402
 from igcbsph.run.output import read_pvd  # noqa: E402
 from igcbsph.run.simulation import Simulation  # noqa: E402
@@ -178,10 +180,6 @@ def test_without_matplotlib_the_error_says_what_to_install(run, tmp_path, monkey
 # --- the command line -------------------------------------------------------------------------
 
 
-def igcbsph(*args, cwd):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-    return subprocess.run([sys.executable, "-m", "igcbsph.cli", *map(str, args)],
-                          cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
 
 
 def test_cli_plot_prints_the_paths_it_wrote(run, tmp_path):

@@ -8,7 +8,6 @@ from igcbsph.walls.quadrature import integration_points
 from igcbsph.walls.surface import (
     closest_points,
     closest_points_brute,
-    fluid_facing_segments,
     ghost_points,
     segments,
 )
@@ -43,7 +42,7 @@ def assert_matches_numpy(x, seg, s, dw):
 
 def test_flat_wall_ghost_is_the_mirror_image():
     wall = box((0.0, -0.3), (1.0, 0.3), 0.05)  # fluid above y = 0
-    seg = fluid_facing_segments(wall)
+    seg = segments(wall)
     x = np.array([[0.5, -0.01], [0.3, -0.07], [0.71, -0.12]])
     s, n, dw = closest_points(x, seg, 0.05)
     assert np.allclose(s, np.c_[x[:, 0], np.zeros(3)], atol=1e-15)
@@ -64,8 +63,7 @@ def test_point_on_the_surface_takes_the_edge_normal():
 def test_tank_corner_ghost_is_the_point_reflection():
     # Inner corner of a tank at (0, 0): the wall is an L, the fluid in x > 0, y > 0.
     wall = tank((0.0, 0.0), (1.0, 0.5), 0.1, 0.02)
-    fluid = np.array([[0.5, 0.25], [0.01, 0.01], [0.99, 0.49]])
-    seg = fluid_facing_segments(wall, fluid, reach=0.1)
+    seg = segments(wall)  # the outer faces too: they lie farther than the inner corner
     x = np.array([[-0.013, -0.021], [-0.04, -0.005]])  # diagonal quadrant below-left
     s, n, dw = closest_points(x, seg, 0.1)
     assert np.allclose(s, 0, atol=1e-15)
@@ -76,19 +74,6 @@ def test_tank_corner_ghost_is_the_point_reflection():
     s, n, dw = closest_points(x, seg, 0.1)
     assert np.allclose(ghost_points(x, s), [[0.013, 0.03]], atol=1e-15)
     assert np.allclose(n, [[-1, 0]], atol=1e-15)
-
-
-def test_fluid_facing_segments_keep_the_inner_faces_only():
-    wall = tank((0.0, 0.0), (1.0, 0.5), 0.1, 0.05)
-    g = np.mgrid[0.025:1:0.05, 0.025:0.5:0.05].reshape(2, -1).T  # fluid filling the tank
-    seg = fluid_facing_segments(wall, g, reach=0.1)
-    a, b = seg[:, 0], seg[:, 1]
-    on = lambda axis, v: (a[:, axis] == v) & (b[:, axis] == v)
-    assert np.all(on(0, 0.0) | on(0, 1.0) | on(1, 0.0))
-    assert np.isclose(np.hypot(*(b - a).T).sum(), 1.0 + 2 * 0.5)  # no top: W + 2H
-    assert len(segments(wall)) > len(seg)
-    low = fluid_facing_segments(wall, g[g[:, 1] < 0.1], reach=0.1)  # shallow fluid
-    assert np.all(np.maximum(low[:, 0, 1], low[:, 1, 1]) <= 0.2 + 1e-12)
 
 
 def random_queries(rng, mesh, spread):

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..walls.motion import RigidState
-from ..walls.quadrature import integration_points
+from ..walls.quadrature import centroid, integration_points
 
 
 @dataclass
@@ -19,7 +19,7 @@ def mass_properties(mesh, n_ip, density) -> MassProperties:
     """(33)-(35) A = sum w_cm, x_G = sum x_cm w_cm / A, I = rho_r sum |x_cm - x_G|^2 w_cm."""
     ip = integration_points(mesh.points, mesh.cells, mesh.cell_type, n_ip)
     area = float(ip.w.sum())
-    xg = (ip.x * ip.w[:, None]).sum(axis=0) / area  # (34) with the 1/A the seed omits
+    xg = centroid(ip)  # (34) with the 1/A the paper omits
     inertia = float(density * np.sum(np.sum((ip.x - xg) ** 2, axis=1) * ip.w))
     return MassProperties(area, xg, inertia)
 

@@ -1,6 +1,7 @@
 """SPH sums over fluid neighbours, (9)-(13): density, divergence, Laplacian, pressure gradient.
 
-Index convention: i is the particle the sum is for, j its neighbour; pair p runs over
+Index convention: i is the particle the sum is for, j its neighbour (the array j of the pairs;
+in a loop jj = j[p] is the neighbour's index; k is kept for integration points); pair p runs over
 start[i] <= p < start[i+1] with x_ij = x_i - x_j, w = W_ij and f = W'(r_ij)/r_ij, so that
 grad_i W_ij = x_ij f and (x_ij . grad_i W_ij) / |x_ij|^2 = f. Each function returns the fluid
 part; the walls add their own part.
@@ -31,8 +32,8 @@ def divergence(start, j, x_ij, f, m, rho, u):
     for i in numba.prange(n):
         s = 0.0
         for p in range(start[i], start[i + 1]):
-            k = j[p]
-            s += m[k] * f[p] * ((u[k, 0] - u[i, 0]) * x_ij[p, 0] + (u[k, 1] - u[i, 1]) * x_ij[p, 1])
+            jj = j[p]
+            s += m[jj] * f[p] * ((u[jj, 0] - u[i, 0]) * x_ij[p, 0] + (u[jj, 1] - u[i, 1]) * x_ij[p, 1])
         div[i] = s / rho[i]
     return div
 
@@ -46,15 +47,15 @@ def laplacian_vector(start, j, f, m, rho_pair, u):
     """
     n = len(start) - 1
     lap = np.empty((n, 2))
-    c = 2.0 / rho_pair
+    coef = 2.0 / rho_pair
     for i in numba.prange(n):
         sx = 0.0
         sy = 0.0
         for p in range(start[i], start[i + 1]):
-            k = j[p]
-            a = c * m[k] * f[p]
-            sx += a * (u[i, 0] - u[k, 0])
-            sy += a * (u[i, 1] - u[k, 1])
+            jj = j[p]
+            a = coef * m[jj] * f[p]
+            sx += a * (u[i, 0] - u[jj, 0])
+            sy += a * (u[i, 1] - u[jj, 1])
         lap[i, 0] = sx
         lap[i, 1] = sy
     return lap
@@ -87,8 +88,8 @@ def pressure_acceleration(start, j, x_ij, f, m, rho, p_):
         sx = 0.0
         sy = 0.0
         for p in range(start[i], start[i + 1]):
-            k = j[p]
-            a = m[k] * (p_[k] / (rho[k] * rho[k]) + pi) * f[p]
+            jj = j[p]
+            a = m[jj] * (p_[jj] / (rho[jj] * rho[jj]) + pi) * f[p]
             sx += a * x_ij[p, 0]
             sy += a * x_ij[p, 1]
         acc[i, 0] = -sx
@@ -109,8 +110,8 @@ def pressure_acceleration_difference(start, j, x_ij, f, m, rho, p_):
         sx = 0.0
         sy = 0.0
         for p in range(start[i], start[i + 1]):
-            k = j[p]
-            a = m[k] / rho[k] * (p_[k] - p_[i]) * f[p]
+            jj = j[p]
+            a = m[jj] / rho[jj] * (p_[jj] - p_[i]) * f[p]
             sx += a * x_ij[p, 0]
             sy += a * x_ij[p, 1]
         acc[i, 0] = -sx / rho[i]
@@ -125,10 +126,10 @@ def gradient_vector(start, j, x_ij, f, m, rho, u):
     g = np.zeros((n, 2, 2))
     for i in numba.prange(n):
         for p in range(start[i], start[i + 1]):
-            k = j[p]
-            v = m[k] * f[p] / rho[i]
+            jj = j[p]
+            v = m[jj] * f[p] / rho[i]
             for a in range(2):
-                du = u[k, a] - u[i, a]
+                du = u[jj, a] - u[i, a]
                 g[i, a, 0] += v * du * x_ij[p, 0]
                 g[i, a, 1] += v * du * x_ij[p, 1]
     return g

@@ -28,8 +28,8 @@ def concentration_gradient(start, j, x_ij, w_ij, f, m, rho, w_l0):
     g = np.zeros((n, 2))
     for i in numba.prange(n):
         for p in range(start[i], start[i + 1]):
-            k = j[p]
-            a = m[k] / rho[k] * (1.0 + R_TENSILE * (w_ij[p] / w_l0) ** N_TENSILE) * f[p]
+            jj = j[p]
+            a = m[jj] / rho[jj] * (1.0 + R_TENSILE * (w_ij[p] / w_l0) ** N_TENSILE) * f[p]
             g[i, 0] += a * x_ij[p, 0]
             g[i, 1] += a * x_ij[p, 1]
     return g

@@ -13,6 +13,8 @@ start, one wet to its end reads its end.
 import numpy as np
 
 from ..fluid.neighbours import find_pairs
+from ..walls.ghosts import SHEPARD, interpolation
+from ..walls.operators import volume_sum
 
 LEVEL = 0.5  # K at the free surface
 
@@ -40,13 +42,11 @@ class Probes:
         (c: the model's constants, for the kernel and the domain)."""
         pts = np.concatenate(self.lines)
         q = find_pairs(pts, P.x, c.r_e, c.h, c.kernel, c.box)
-        owner = np.repeat(np.arange(len(pts)), np.diff(q.start))
-        vw = (P.m / P.rho)[q.j] * q.w
-        kernel_sum = np.bincount(owner, vw, len(pts)).astype(np.float64)  # int64 where no point has a pair
-        values = np.column_stack([P.p, P.u])[q.j] * vw[:, None]
-        total = np.column_stack([np.bincount(owner, values[:, k], len(pts)) for k in range(3)]).astype(np.float64)
-        filled = kernel_sum > 0.0
-        total[filled] /= kernel_sum[filled, None]
+        vol = P.m / P.rho
+        kernel_sum = volume_sum(q.start, q.j, q.w, vol)
+        # the ghosts' Shepard rows (23): a point without particles in reach reads 0
+        G, _ = interpolation(q, P.n, vol, kernel_sum, SHEPARD, 0.0)
+        total = G @ np.column_stack([P.p, P.u])
         rows, first = [], 0
         for spec, line in zip(self.specs, self.lines):
             k = slice(first, first + len(line))

@@ -6,9 +6,23 @@ import numpy as np
 
 from ..errors import CaseError
 from . import meshes
-from .motion import RigidState, place, point_kinematics, prescribed, rotation
-from .quadrature import integration_points
-from .surface import closest_points, inside, nearest_segment, segments
+from .motion import (
+    RigidState,
+    place,
+    point_kinematics,
+    prescribed,
+    rotation,
+    tangential,
+)
+from .quadrature import centroid, integration_points
+from .surface import (
+    closest_points,
+    ghost_points,
+    inside,
+    nearest_segment,
+    outward_normals,
+    segments,
+)
 
 
 @dataclass
@@ -88,11 +102,10 @@ class Boundary:
             v[k], a[k] = point_kinematics(s[k], p.ref0, p.state)
             # a surface velocity slides the material along the surface: a wall that stays in
             # place has no normal velocity, so only its tangential part enters (26)-(30)
-            vs = p.surface_velocity
-            v[k] += vs - (n[k] @ vs)[:, None] * n[k]
+            v[k] += tangential(p.surface_velocity, n[k])
         self.x, self.s, self.n, self.v, self.a = x, s, n, v, a
         self.face_mid, self.face_n = fm, fn
-        self.xg = 2.0 * s - x
+        self.xg = ghost_points(x, s)
 
     def part_segments(self, p):
         """Current boundary segments of part p (for inside tests)."""
@@ -100,9 +113,6 @@ class Boundary:
         return place(seg, p.ref0, p.state).reshape(-1, 2, 2)
 
 
-def centroid(mesh):
-    ip = integration_points(mesh.points, mesh.cells, mesh.cell_type, 1)
-    return (ip.x * ip.w[:, None]).sum(axis=0) / ip.w.sum()
 
 
 def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, r_e, where, periodic_cut):
@@ -124,7 +134,8 @@ def make_part(name, mesh, no_slip, n_ip, reference, motion, surface_velocity, r_
         seg = seg[~cut]
     if len(seg) == 0:
         raise CaseError(f"{where}: no face of the mesh has fluid within r_e of it")
-    ref0 = np.array(reference, dtype=np.float64) if reference is not None else centroid(mesh)
+    ref0 = (np.array(reference, dtype=np.float64) if reference is not None
+            else centroid(integration_points(mesh.points, mesh.cells, mesh.cell_type, 1)))
     return Part(name, mesh, ref0, no_slip, n_ip, np.asarray(surface_velocity, dtype=np.float64), motion, seg, all_seg)
 
 
@@ -132,8 +143,7 @@ def faces_of(s, n, seg):
     """Midpoint and unit normal (oriented as n) of the segment each surface point s lies on."""
     face = nearest_segment(s, seg)
     a, b = seg[face, 0], seg[face, 1]
-    t = b - a
-    normal = np.column_stack([-t[:, 1], t[:, 0]]) / np.linalg.norm(t, axis=1)[:, None]
+    normal = -outward_normals(seg[face])  # the left of each edge, then oriented as n
     normal *= np.where(np.sum(normal * n, axis=1) < 0.0, -1.0, 1.0)[:, None]
     return 0.5 * (a + b), normal
 
@@ -171,9 +181,7 @@ def drop_covered_faces(parts, l0):
     for p in parts:
         seg = p.segments0
         mid = 0.5 * (seg[:, 0] + seg[:, 1])
-        d = seg[:, 1] - seg[:, 0]
-        outward = np.column_stack([d[:, 1], -d[:, 0]]) / np.hypot(d[:, 0], d[:, 1])[:, None]
-        front = mid + 1e-3 * l0 * outward
+        front = mid + 1e-3 * l0 * outward_normals(seg)
         covered_by_other = np.zeros(len(seg), dtype=np.bool_)
         for other in parts:
             if other is not p:

@@ -46,15 +46,15 @@ class GhostRows:
 def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed) -> GhostRows:
     """The ghosts' interpolation and, where fit_needed or igcb.dry_pressure = 'atmospheric', the
     wall fit about a point WALL_FIT_CENTRE l0 inside each wall point, for fluid at x of volumes vol."""
-    g = gpairs
-    kernel_sum = wop.volume_sum(g.start, g.j, g.w, vol) + wop.volume_sum(gwpairs.start, gwpairs.j, gwpairs.w, B.w)
+    gp = gpairs
+    kernel_sum = wop.volume_sum(gp.start, gp.j, gp.w, vol) + wop.volume_sum(gwpairs.start, gwpairs.j, gwpairs.w, B.w)
     # MLS rows are guarded against an ill-posed fit, as the wall fit's below
     guarded = c.ghost == ghosts.MLS
     gain = FIT_GAIN if guarded else (np.inf, np.inf)
     spread = (FIT_SPREAD[0] * c.l0, FIT_SPREAD[1] * c.l0) if guarded else (0.0, 0.0)
     n = len(x)
-    G, _ = ghosts.interpolation(g, n, vol, kernel_sum, c.ghost, c.beta, gain=gain, normal=B.n, spread=spread)
-    rows = GhostRows(G=G, supported=np.diff(g.start) > 0)
+    G, _ = ghosts.interpolation(gp, n, vol, kernel_sum, c.ghost, c.beta, gain=gain, normal=B.n, spread=spread)
+    rows = GhostRows(G=G, supported=np.diff(gp.start) > 0)
     if fit_needed or c.dry_pressure == "atmospheric":
         # the fit centre, WALL_FIT_CENTRE l0 off the wall on the fluid's side
         out = B.xg - B.s
@@ -87,8 +87,8 @@ def pressure_rows(c, rows: GhostRows, gpairs, surface, p_lagged):
         # where the ghost's fit, read with the last step's pressures, falls below the air's by a
         # free surface: a lagged active set of p_g >= 0, which switches a point where its
         # extrapolated pressure crosses zero, so without a jump
-        g = gpairs
-        by_surface = wop.volume_sum(g.start, g.j, g.w, surface.astype(np.float64)) > 0.0
+        gp = gpairs
+        by_surface = wop.volume_sum(gp.start, gp.j, gp.w, surface.astype(np.float64)) > 0.0
         fit_lag = rows.G @ p_lagged
         air = by_surface & (fit_lag < 0.0)
     if c.dry_pressure == "atmospheric":

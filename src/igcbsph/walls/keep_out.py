@@ -9,7 +9,7 @@ fast surge along a wall (the dam break) and at a body's water entry.
 
 import numpy as np
 
-from .motion import point_kinematics
+from .motion import point_kinematics, tangential
 from .surface import closest_points, inside
 
 
@@ -34,8 +34,7 @@ def keep_out(B, x, u, m, wpairs, r_e, gap, dt, reaction):
         # outward normal, from the surface into the fluid: x - s points inward for points inside
         n_out = np.where(into[bad, None], -n[bad], n[bad])
         v_wall, _ = point_kinematics(s[bad], part.ref0, part.state)
-        vs = part.surface_velocity  # tangential only, as in Boundary.place
-        v_wall = v_wall + vs - (n_out @ vs)[:, None] * n_out
+        v_wall = v_wall + tangential(part.surface_velocity, n_out)  # as in Boundary.place
         rel = u[idx] - v_wall
         un = np.sum(rel * n_out, axis=1)
         du = -np.minimum(un, 0.0)[:, None] * n_out  # remove the approach, keep the rest

@@ -102,13 +102,17 @@ def _grid_cells(index):
     return np.stack([a, b, c, d], axis=-1)
 
 
-def _compact(points, cells, keep):
-    """Keep the marked grid cells and the nodes they use, renumbered."""
-    cells = cells[keep].reshape(-1, 4)
+def _used_nodes(points, cells):
+    """The nodes the cells use, and the cells renumbered onto them."""
     used = np.unique(cells)
     renum = np.full(len(points), -1, dtype=np.int64)
     renum[used] = np.arange(len(used))
     return points[used], renum[cells]
+
+
+def _compact(points, cells, keep):
+    """Keep the marked grid cells and the nodes they use, renumbered."""
+    return _used_nodes(points, cells[keep].reshape(-1, 4))
 
 
 def _divisions(length, cell):
@@ -268,9 +272,6 @@ def read_gmsh(path, groups=None):
 
 
 def _group_mesh(points, cells, kind, group, path):
-    cells = np.asarray(cells, dtype=np.int64)
-    used = np.unique(cells)
-    renum = np.full(len(points), -1, dtype=np.int64)
-    renum[used] = np.arange(len(used))
-    mesh = Mesh(points[used].copy(), renum[cells], kind, group, path)
+    nodes, cells = _used_nodes(points, np.asarray(cells, dtype=np.int64))
+    mesh = Mesh(nodes.copy(), cells, kind, group, path)
     return check_cells(mesh)

@@ -55,6 +55,11 @@ def place(X, ref0, state: RigidState):
     return ref0 + state.c + (X - ref0) @ rotation(state.theta).T
 
 
+def tangential(vs, n):
+    """The part of a surface velocity vs (2,) along surfaces of unit normals n (m, 2)."""
+    return vs - (n @ vs)[:, None] * n
+
+
 def point_kinematics(x, ref0, state: RigidState):
     """Velocity and acceleration (n,2) of rigid points at current positions x (n,2)."""
     r = x - (ref0 + state.c)

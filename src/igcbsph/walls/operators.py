@@ -2,7 +2,7 @@
 
 Pairs run over particle i and integration point k of the walls, in CSR order by i:
 x_ik = x_i - x_k, w = W_ik, f = W'(r_ik)/r_ik, and w_k is the area of point k (m_j/rho_j of a
-particle becomes w_k).
+particle becomes w_k). The array k of the pairs holds the points; in a loop kk = k[p].
 """
 
 import numba
@@ -30,8 +30,8 @@ def divergence(start, k, x_ik, f, area, u_k, u):
     for i in numba.prange(n):
         s = 0.0
         for p in range(start[i], start[i + 1]):
-            q = k[p]
-            s += area[q] * f[p] * ((u_k[q, 0] - u[i, 0]) * x_ik[p, 0] + (u_k[q, 1] - u[i, 1]) * x_ik[p, 1])
+            kk = k[p]
+            s += area[kk] * f[p] * ((u_k[kk, 0] - u[i, 0]) * x_ik[p, 0] + (u_k[kk, 1] - u[i, 1]) * x_ik[p, 1])
         out[i] = s
     return out
 
@@ -47,14 +47,14 @@ def viscous(start, k, f, area, u_k, u, m, nu, reaction):
     acc = np.zeros((n, 2))
     for i in range(n):
         for p in range(start[i], start[i + 1]):
-            q = k[p]
-            c = 2.0 * nu * area[q] * f[p]
-            ax = c * (u[i, 0] - u_k[q, 0])
-            ay = c * (u[i, 1] - u_k[q, 1])
+            kk = k[p]
+            coef = 2.0 * nu * area[kk] * f[p]
+            ax = coef * (u[i, 0] - u_k[kk, 0])
+            ay = coef * (u[i, 1] - u_k[kk, 1])
             acc[i, 0] += ax
             acc[i, 1] += ay
-            reaction[q, 0] -= m[i] * ax
-            reaction[q, 1] -= m[i] * ay
+            reaction[kk, 0] -= m[i] * ax
+            reaction[kk, 1] -= m[i] * ay
     return acc
 
 
@@ -68,12 +68,12 @@ def pressure(start, k, x_ik, f, area, p_k, p_, rho, m, reaction):
     acc = np.zeros((n, 2))
     for i in range(n):
         for p in range(start[i], start[i + 1]):
-            q = k[p]
-            c = -area[q] * (p_k[q] + p_[i]) * f[p] / rho[i]
-            ax = c * x_ik[p, 0]
-            ay = c * x_ik[p, 1]
+            kk = k[p]
+            coef = -area[kk] * (p_k[kk] + p_[i]) * f[p] / rho[i]
+            ax = coef * x_ik[p, 0]
+            ay = coef * x_ik[p, 1]
             acc[i, 0] += ax
             acc[i, 1] += ay
-            reaction[q, 0] -= m[i] * ax
-            reaction[q, 1] -= m[i] * ay
+            reaction[kk, 0] -= m[i] * ax
+            reaction[kk, 1] -= m[i] * ay
     return acc

@@ -77,3 +77,8 @@ def integration_points(points, cells, cell_type, n_points):
     ncell = nodes.shape[0]
     cell = np.repeat(np.arange(ncell, dtype=np.int64), len(h))
     return IntegrationPoints(x=x.reshape(-1, 2), w=w.reshape(-1), cell=cell)
+
+
+def centroid(ip: IntegrationPoints):
+    """(34) the area-weighted centroid sum x_cm w_cm / sum w_cm of a mesh's integration points."""
+    return (ip.x * ip.w[:, None]).sum(axis=0) / ip.w.sum()

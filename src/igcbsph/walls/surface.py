@@ -16,38 +16,11 @@ def segments(mesh, edges=None):
     return np.ascontiguousarray(mesh.points[edges], dtype=np.float64)
 
 
-def fluid_facing_segments(mesh, fluid_points=None, reach=0.0):
-    """Boundary segments of a wall mesh, optionally only those that face the fluid.
-
-    With fluid_points (N,2) given, an edge is kept when at least one fluid point lies on its
-    outward side (the right of a counter-clockwise boundary edge) within distance `reach` of the
-    edge (e.g. reach = r_e); this drops the outside of a tank or the back of a thick wall. With
-    fluid_points None every boundary edge is kept.
-    """
-    seg = segments(mesh)
-    if fluid_points is None or len(seg) == 0:
-        return seg
-    fluid = np.asarray(fluid_points, dtype=np.float64)
-    if len(fluid) == 0:
-        return seg[:0]
-    from scipy.spatial import cKDTree  # set-up only
-
-    a, b = seg[:, 0], seg[:, 1]
-    d = b - a
-    length = np.hypot(d[:, 0], d[:, 1])
-    outward = np.stack([d[:, 1], -d[:, 0]], axis=1) / length[:, None]
-    tree = cKDTree(fluid)
-    near = tree.query_ball_point(0.5 * (a + b), reach + 0.5 * length)
-    keep = np.zeros(len(seg), dtype=bool)
-    for e, cand in enumerate(near):
-        if not cand:
-            continue
-        p = fluid[cand]
-        front = (p - a[e]) @ outward[e] > 0.0
-        t = np.clip((p - a[e]) @ d[e] / length[e] ** 2, 0.0, 1.0)
-        dist = np.hypot(*(p - a[e] - t[:, None] * d[e]).T)
-        keep[e] = np.any(front & (dist <= reach))
-    return seg[keep]
+def outward_normals(seg):
+    """Unit normals (S,2) on the right of each segment (start -> end): outward of a boundary
+    edge oriented with its cell on the left (meshes.boundary_edges)."""
+    d = seg[:, 1] - seg[:, 0]
+    return np.column_stack([d[:, 1], -d[:, 0]]) / np.linalg.norm(d, axis=1)[:, None]
 
 
 def ghost_points(x, s):
