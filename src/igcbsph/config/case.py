@@ -81,7 +81,7 @@ class Kernel:
         3.65,
         "influence radius r_e in units of l0 (the kernel's support; the paper's 3.3). The quintic's square "
         "lattice is stable under pressure only for 3.6-3.9, and its first row over a floor only up to "
-        "3.68 (README, still water)",
+        "3.68 (docs/method.md, 7.1)",
         check=in_range(1.5, 6.0),
     )
 
@@ -112,7 +112,8 @@ class ISPH:
     surface_pressure: str = key(
         "mirror",
         "free-surface condition: 'zero' (p = 0 at surface particles, the paper) or 'mirror' (surface "
-        "particles solved with p = -p_i in the empty part of their kernel: p = 0 at the surface)",
+        "particles solved too, with p = -p_i in the empty part of the kernels by the surface: p = 0 at "
+        "the surface)",
         choices=("zero", "mirror"),
     )
     gradient: str = key(
@@ -121,7 +122,7 @@ class ISPH:
         "its zero-order part 2 p_i sum V grad W, except at surface particles and their neighbours, where "
         "the symmetric form is the difference form completed by the mirror pressure; the walls' "
         "reactions keep the symmetric part). Under pressure the zero-order part makes the square "
-        "lattice slide towards a hexagonal one (README, still water)",
+        "lattice slide towards a hexagonal one (docs/method.md, 7.1)",
         choices=("symmetric", "consistent"),
     )
     reference_density: str = key(
@@ -293,7 +294,7 @@ class Coupling:
         "implicit",
         "fluid-body coupling: 'implicit' (the bodies' accelerations solved with the pressure) or "
         "'staggered' (the paper's conventional serial staggered scheme: the acceleration of the "
-        "previous step in (26); unstable for light bodies, see the README)",
+        "previous step in (26); unstable for the paper's cylinder: the added mass, docs/method.md)",
         choices=("implicit", "staggered"),
     )
     integrator: str = key(

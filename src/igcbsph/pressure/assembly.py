@@ -87,8 +87,9 @@ def assemble(c, P, pairs, unknown, rhs, mirror, wpairs=None, area=None, G_p=None
     """(4) -rho_i lap p_i = -rho_i rhs_i with the walls' part (20), p_k = (G_p p)_k + offset_k.
 
     'zero' surface pressure (the paper): the surface particles are known, p = 0. 'mirror' (c's
-    surface_mirror): they are unknowns and the empty part of their kernel holds the odd mirror
-    p = -p_i, which puts p = 0 half a spacing outside them, at the surface itself. The walls
+    surface_mirror): they are unknowns, and the empty part of the kernel of every particle with
+    a surface particle among its neighbours holds the odd mirror p = -p_i, which puts p = 0 half
+    a spacing outside the surface particles, at the surface itself. The walls
     enter through (20) with (26), i.e. + diag(B 1) - B G_p on the left and + B offset on the
     right. With no surface particle at all the level is free: p_0 = 0 takes the place of
     particle 0's row, which is kept to close the system (PoissonSystem.solve).
