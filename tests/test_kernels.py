@@ -7,8 +7,14 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from igcbsph.fluid.kernels import KERNEL_IDS, SUPPORT, dwdr, smoothing_length, w
-from igcbsph.fluid.kernels import lattice_sum
+from igcbsph.fluid.kernels import (
+    KERNEL_IDS,
+    SUPPORT,
+    dwdr,
+    lattice_sum,
+    smoothing_length,
+    w,
+)
 
 L0 = 0.01
 R_E = 3.3 * L0

@@ -19,6 +19,7 @@ import pytest
 from igcbsph.fluid import operators as op
 from igcbsph.fluid.kernels import KERNEL_IDS, dwdr, smoothing_length, w
 from igcbsph.fluid.neighbours import Box, find_pairs
+from igcbsph.pressure.assembly import fluid_matrix
 
 L0 = 0.1
 RHO0 = 1000.0
@@ -60,8 +61,9 @@ class Field:
         return op.divergence(q.start, q.j, q.x_ij, q.f, self.m, self.rho, u)
 
     def lap_scalar(self, a):
-        q = self.pairs
-        return op.laplacian_scalar(q.start, q.j, q.f, self.m, self.rho, a)
+        """(10) as the Poisson system takes it: its fluid matrix is -rho_i lap (pressure.assembly)."""
+        A, _ = fluid_matrix(self.pairs, self.m, np.ones(len(self.x), dtype=np.bool_))
+        return -(A @ a) / self.rho
 
     def lap_vector(self, u, rho_pair=RHO0):
         q = self.pairs

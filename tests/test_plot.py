@@ -18,6 +18,7 @@ from igcbsph import (
 )
 from igcbsph.errors import CaseError  # noqa: E402
 from igcbsph.run.output import read_pvd  # noqa: E402
+from igcbsph.run.results import read_snapshot  # noqa: E402
 from igcbsph.run.simulation import Simulation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,7 +101,7 @@ def test_snapshot_panels_share_one_colour_scale_over_the_chosen_snapshots(run):
     index = read_pvd(run / "particles.pvd")
     picked = plot.pick_snapshots([t for t, _ in index], [0.004, 0.019])
     assert picked == [1, 4]
-    snaps = [plot.read_particles(*index[k]) for k in picked]
+    snaps = [read_snapshot(index[k][1], index[k][0]) for k in picked]
     meshes = [plot.meshes_at({"walls": read_pvd(run / "walls.pvd")}, s.time) for s in snaps]
     fig = plot.snapshots_figure(snaps, meshes, 0.02)
 

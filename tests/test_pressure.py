@@ -5,11 +5,11 @@ import pytest
 import scipy.sparse as sp
 
 from igcbsph.fluid import operators as op
+from igcbsph.fluid.kernels import KERNEL_IDS, smoothing_length, w
+from igcbsph.fluid.neighbours import Box, find_pairs
 from igcbsph.pressure import assembly
 from igcbsph.pressure import solvers as pressure
 from igcbsph.pressure.solvers import SolverSettings
-from igcbsph.fluid.kernels import KERNEL_IDS, smoothing_length, w
-from igcbsph.fluid.neighbours import Box, find_pairs
 
 L0 = 0.1
 RHO0 = 1000.0
@@ -81,7 +81,8 @@ def test_matrix_is_minus_rho_times_the_laplacian(drop):
     pairs, m, rho, unknown, A, local = drop
     p = np.random.default_rng(2).normal(size=len(rho))
     p[~unknown] = 0.0
-    lap = op.laplacian_scalar(pairs.start, pairs.j, pairs.f, m, rho, p)
+    i = np.repeat(np.arange(len(rho)), np.diff(pairs.start))
+    lap = 2.0 / rho * np.bincount(i, weights=m[pairs.j] * (p[i] - p[pairs.j]) * pairs.f, minlength=len(rho))
     ref = -(rho * lap)[unknown]
     assert np.abs(A @ p[unknown] - ref).max() < 1e-12 * np.abs(ref).max()
 
@@ -104,7 +105,7 @@ def test_solve_recovers_known_solution(small_system, solver, precond):
     A, x_true, b = small_system
     tol = 1e-10
     cfg = SolverSettings(solver=solver, preconditioner=precond, tolerance=tol, max_iterations=500)
-    x, report = pressure.solve(A, b, np.zeros_like(b), cfg)
+    x, report = pressure.Solver(A, cfg).solve(b, np.zeros_like(b))
     assert report.converged
     res = np.linalg.norm(b - A @ x) / np.linalg.norm(b)
     assert res <= tol
@@ -117,24 +118,24 @@ def test_solve_recovers_known_solution(small_system, solver, precond):
 def test_solve_reports_failure_when_out_of_iterations(small_system):
     A, x_true, b = small_system
     cfg = SolverSettings(solver="bicgstab", preconditioner="none", tolerance=1e-12, max_iterations=3)
-    _, report = pressure.solve(A, b, np.zeros_like(b), cfg)
+    _, report = pressure.Solver(A, cfg).solve(b, np.zeros_like(b))
     assert not report.converged
     assert report.residual > 1e-12
 
 
 def test_solve_zero_rhs_and_empty_system(small_system):
     A, _, b = small_system
-    x, report = pressure.solve(A, np.zeros_like(b), None, SolverSettings())
+    x, report = pressure.Solver(A, SolverSettings()).solve(np.zeros_like(b), None)
     assert report.converged and np.all(x == 0.0)
-    x, report = pressure.solve(sp.csr_matrix((0, 0)), np.zeros(0), np.zeros(0), SolverSettings())
+    x, report = pressure.Solver(sp.csr_matrix((0, 0)), SolverSettings()).solve(np.zeros(0), np.zeros(0))
     assert report.converged and len(x) == 0
 
 
 def test_initial_guess_is_used(small_system):
     A, x_true, b = small_system
     cfg = SolverSettings(solver="gmres", preconditioner="jacobi", tolerance=1e-8, max_iterations=500)
-    _, cold = pressure.solve(A, b, np.zeros_like(b), cfg)
-    _, warm = pressure.solve(A, b, x_true + 1e-9 * np.random.default_rng(0).normal(size=len(b)), cfg)
+    _, cold = pressure.Solver(A, cfg).solve(b, np.zeros_like(b))
+    _, warm = pressure.Solver(A, cfg).solve(b, x_true + 1e-9 * np.random.default_rng(0).normal(size=len(b)))
     assert warm.converged and warm.iterations < cold.iterations
 
 
@@ -156,7 +157,7 @@ def test_poisson_column_gives_a_parabola():
     A, _ = assembly.fluid_matrix(pairs, m, unknown)
     c = 2.0
     cfg = SolverSettings(solver="bicgstab", preconditioner="amg", tolerance=1e-12, max_iterations=500)
-    p_u, report = pressure.solve(A, -(rho * c)[unknown], np.zeros(unknown.sum()), cfg)
+    p_u, report = pressure.Solver(A, cfg).solve(-(rho * c)[unknown], np.zeros(unknown.sum()))
     assert report.converged
     p = np.zeros(len(x))
     p[unknown] = p_u
@@ -178,7 +179,7 @@ def test_bicgstab_reports_at_least_one_iteration():
     A, _ = assembly.fluid_matrix(pairs, m, unknown)  # 110 unknowns < max_coarse: AMG is exact
     b = A @ np.random.default_rng(1).normal(size=A.shape[0])
     cfg = SolverSettings(solver="bicgstab", preconditioner="amg", tolerance=1e-10, max_iterations=500)
-    x_, report = pressure.solve(A, b, np.zeros_like(b), cfg)
+    x_, report = pressure.Solver(A, cfg).solve(b, np.zeros_like(b))
     assert report.converged and np.linalg.norm(b - A @ x_) <= 1e-10 * np.linalg.norm(b)
     assert report.iterations >= 1
 

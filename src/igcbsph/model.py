@@ -79,7 +79,8 @@ class Model:
         self.c = c
         self.solver_settings = solver
         self.boundary = boundary if boundary is not None and boundary.size else None
-        self.projection_at = self._projection_points()
+        body_parts = [b.part for b in self.dynamic_bodies]
+        self.projection_at = conditions.projection_points(self.boundary, c.neumann, body_parts)
         self._u_star_wall, self._dt = None, None
         self.kept_out = 0
         self.internal_force = np.zeros(2)
@@ -97,19 +98,6 @@ class Model:
         if self.boundary:
             self.boundary.set_time(0.0)
         self.update_neighbours()
-
-    def _projection_points(self):
-        """The integration points whose Neumann condition (26) is the projection form, not (25):
-        all ('projection'), none ('paper'), or the walls' ('auto': (25) at the bodies the fluid
-        moves, see docs/method.md)."""
-        B, mode = self.boundary, self.c.neumann
-        if B is None or mode == "paper":
-            return None
-        at = np.ones(B.size, dtype=np.bool_)
-        if mode == "auto":
-            for body in self.dynamic_bodies:
-                at[B.parts[body.part].ips] = False
-        return at if at.any() else None
 
     def reset_caches(self):
         """Forget what is reused across steps: the preconditioner, the bodies' pressure responses."""

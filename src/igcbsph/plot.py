@@ -10,7 +10,6 @@ from .run.results import (
     Snapshots,
     read_index,
     read_results,
-    read_snapshot,
     read_table,  # noqa: F401  (plot.read_table, as it was before run.results)
     read_vtu,
 )
@@ -27,11 +26,6 @@ DPI = 150
 
 
 # --- reading (the files themselves are read by run.results) -----------------------------------
-
-
-def read_particles(t: float, path: Path) -> Snapshot:
-    """The particles of one snapshot file, at time t."""
-    return read_snapshot(path, t)
 
 
 def read_cells(path: Path) -> list[np.ndarray]:

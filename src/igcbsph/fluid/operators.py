@@ -62,19 +62,6 @@ def laplacian_vector(start, j, f, m, rho_pair, u):
 
 
 @numba.njit(cache=True, parallel=True)
-def laplacian_scalar(start, j, f, m, rho, a):
-    """(10) lap a_i = 2/rho_i sum_j m_j (a_i - a_j) f_ij (the operator of the Poisson matrix)."""
-    n = len(start) - 1
-    lap = np.empty(n)
-    for i in numba.prange(n):
-        s = 0.0
-        for p in range(start[i], start[i + 1]):
-            s += m[j[p]] * f[p] * (a[i] - a[j[p]])
-        lap[i] = 2.0 * s / rho[i]
-    return lap
-
-
-@numba.njit(cache=True, parallel=True)
 def pressure_acceleration(start, j, x_ij, f, m, rho, p_):
     """(9), (5): -grad p_i / rho_i = -sum_j m_j (p_j/rho_j^2 + p_i/rho_i^2) grad_i W_ij.
 

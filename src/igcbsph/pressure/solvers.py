@@ -72,11 +72,6 @@ class Solver:
         return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
 
 
-def solve(matrix, rhs, x0, settings) -> tuple[np.ndarray, PoissonSolve]:
-    """Solve matrix x = rhs to settings.tolerance (relative) with settings.solver and settings.preconditioner."""
-    return Solver(matrix, settings).solve(rhs, x0)
-
-
 class PreconditionerCache:
     """Keeps a preconditioner for some steps: the matrix of the next step differs little, so the
     old hierarchy still preconditions it well, and its set-up is the costliest part of a solve.

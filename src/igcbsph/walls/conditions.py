@@ -102,6 +102,19 @@ def pressure_rows(c, rows: GhostRows, gpairs, surface, p_lagged):
     rows.G_p = sp.diags((~air).astype(np.float64)) @ rows.G if air is not None and air.any() else rows.G
 
 
+def projection_points(B, mode, body_parts):
+    """The integration points whose Neumann condition (26) is the projection form, not (25): all
+    ('projection'), none ('paper', or no boundary: None), or the walls' ('auto': (25) at the
+    parts of the bodies the fluid moves, body_parts; docs/method.md, 4.3)."""
+    if B is None or mode == "paper":
+        return None
+    at = np.ones(B.size, dtype=np.bool_)
+    if mode == "auto":
+        for part in body_parts:
+            at[B.parts[part].ips] = False
+    return at if at.any() else None
+
+
 def mirror(u_g, v, n, no_slip):
     """(27)-(30) the velocity at the integration points from the ghosts' u_g, relative to the
     wall's v: slip M = I - 2 n n (27)-(28), no slip R = -I (29)-(30)."""
