@@ -27,10 +27,9 @@ def test_projection_takes_the_normal_velocity_at_the_wall_not_at_the_ghost():
     P, B, c = model.particles, model.boundary, model.c
     rate = 0.1
     u = rate * np.column_stack([P.x[:, 0], -P.x[:, 1]])
-    model.poisson_rhs(u, cfg.time.dt)
     s = B.s
     exact = np.sum(rate * np.column_stack([s[:, 0], -s[:, 1]]) * B.n, axis=1)
-    at_wall = np.sum(model._u_star_wall * B.n, axis=1)
+    at_wall = np.sum(model.projection_velocity(u) * B.n, axis=1)
     at_ghost = np.sum((model.ghosts.G @ u) * B.n, axis=1)
     # wall points of the left wall and the floor whose fit sees a full half-plane of water
     away, depth = c.r_e + 1.5 * c.l0, 0.3

@@ -81,7 +81,6 @@ class Model:
         self.boundary = boundary if boundary is not None and boundary.size else None
         body_parts = [b.part for b in self.dynamic_bodies]
         self.projection_at = conditions.projection_points(self.boundary, c.neumann, body_parts)
-        self._u_star_wall, self._dt = None, None
         self.kept_out = 0
         self.internal_force = np.zeros(2)
         self.internal_torque = 0.0  # the moment the bodies do not take under the normal rule (37)
@@ -171,9 +170,19 @@ class Model:
         """u at the integration points: the mirror (27)-(30) of the ghosts' if condition, else a copy."""
         return conditions.wall_velocity(self.ghosts, self.boundary, u, condition)
 
-    def neumann_offset(self):
-        """(26) p_k = p_g + d dp/dn: the part of the integration-point pressure not depending on p."""
-        return conditions.neumann_offset(self.c, self.boundary, self.ghosts, self.projection_at, self._u_star_wall, self._dt)
+    def projection_velocity(self, u_star):
+        """u* where (26) takes the projection form: fitted at the wall's surface point, or the
+        ghost's (igcb.projection_velocity); None where no point takes it."""
+        if self.projection_at is None:
+            return None
+        if self.c.wall_fit:
+            return self.ghosts.G_wall @ u_star
+        return self.wall_velocity(u_star, condition=False)
+
+    def neumann_offset(self, u_wall, dt):
+        """(26) p_k = p_g + d dp/dn: the part of the integration-point pressure not depending on p,
+        with u_wall = projection_velocity(u*) of this step."""
+        return conditions.neumann_offset(self.c, self.boundary, self.ghosts, self.projection_at, u_wall, dt)
 
     def predictor(self, dt):
         """(3) u* = u^n + dt (nu lap u^n + g), lap u with its wall part (21)."""
@@ -195,12 +204,6 @@ class Model:
             # the mirror counts the wall twice (the Neumann condition already does)
             u_k = self.wall_velocity(u_star, condition=not c.copy_divergence)
             div += wop.divergence(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, u_k, u_star)
-        if self.projection_at is not None:
-            if c.wall_fit:
-                u_wall = self.ghosts.G_wall @ u_star
-            else:
-                u_wall = self.wall_velocity(u_star, condition=False)
-            self._u_star_wall, self._dt = u_wall, dt
         drho = c.rho_ref - P.rho
         if c.alpha_compression_near_surface:
             # truncated kernels under the surface read as expansion; use compression only there
@@ -208,7 +211,7 @@ class Model:
             drho = np.where(near, np.minimum(drho, 0.0), drho)
         return c.rho0 / dt * div + c.alpha * drho / dt**2
 
-    def solve_pressure(self, rhs):
+    def solve_pressure(self, rhs, u_wall, dt):
         """(4) with the free-surface condition and the walls (pressure.assembly); with bodies
         under the implicit scheme, their accelerations are solved with it (bodies.coupling)."""
         P, c, B = self.particles, self.c, self.boundary
@@ -220,7 +223,7 @@ class Model:
             if B:
                 if coupled:
                     coupling.set_accelerations(B, self.dynamic_bodies)  # unknowns now: solved with p below
-                offset = self.neumann_offset()
+                offset = self.neumann_offset(u_wall, dt)
                 system = assembly.assemble(c, P, self.pairs, unknown, rhs, mirror, self.wpairs, B.w, self.ghosts.G_p, offset)
             else:
                 system = assembly.assemble(c, P, self.pairs, unknown, rhs, mirror)
@@ -235,17 +238,17 @@ class Model:
                 p = self.coupling.solve(poisson, p, system.b, offset, wall, viscous, c.g, c.rho0, P.surface)
         return p, report
 
-    def wall_pressure(self, p):
+    def wall_pressure(self, p, u_wall, dt):
         """(26) integration-point pressure p_k = p_g + d rho (g - a) . n; 0 + offset without fluid."""
-        return self.ghosts.G_p @ p + self.neumann_offset()
+        return self.ghosts.G_p @ p + self.neumann_offset(u_wall, dt)
 
-    def corrector(self, u_star, p, dt):
+    def corrector(self, u_star, p, dt, u_wall=None):
         """(5) u^{n+1} = u* - dt/rho grad p^{n+1}, grad p with its wall part (19)."""
         P, q = self.particles, self.pairs
         acc = op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, P.m, P.rho, p)
         if self.boundary:
             wq = self.wpairs
-            self.p_wall = self.wall_pressure(p)
+            self.p_wall = self.wall_pressure(p, u_wall, dt)
             acc += wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, self.p_wall, p, P.rho, P.m, self.reaction)
         self.internal_force = np.zeros(2)  # sum of the fluid's non-pairwise forces this step (and the shift's)
         if self.c.consistent_gradient:
@@ -335,10 +338,11 @@ class Model:
         with self._phase("operators"):
             u_star = self.predictor(dt)  # (3)
             rhs = self.poisson_rhs(u_star, dt)  # (4) right-hand side
-        p, report = self.solve_pressure(rhs)  # (4)
+            u_wall = self.projection_velocity(u_star) if self.boundary else None  # for (26)
+        p, report = self.solve_pressure(rhs, u_wall, dt)  # (4)
         with self._phase("operators"):
             self.particles.p = p
-            self.particles.u = self.corrector(u_star, p, dt)  # (5)
+            self.particles.u = self.corrector(u_star, p, dt, u_wall)  # (5)
             self.move(dt)
         self.forces = self.part_forces() if self.boundary else []  # (36)-(37)
         self.advance_bodies(dt)  # (31)-(32) with this step's reactions
