@@ -197,9 +197,10 @@ def test_auto_takes_the_projection_at_walls_and_25_at_bodies():
     assert model.projection_at[~body].all() and not model.projection_at[body].any()
 
 
-def released(density, end, *sets, l0=0.01, dt=0.001):
+def released(density, end, *sets, l0=0.01, dt=0.001, moved_past=None):
     """The submerged cylinder example (l0 = 0.01 m unless given), run to `end`; (model, max
-    particles inside, largest displacement and rotation of the body from its start)."""
+    particles inside, largest displacement and rotation of the body from its start). With
+    moved_past, the run ends early once the body has moved that far (a bound already broken)."""
     cfg, model = example_model("submerged_body.toml", f"fluid.spacing={l0}", f"time.dt={dt}",
                                f"body.0.density={density}", *sets)
     inside, moved, turned = 0, 0.0, 0.0
@@ -210,6 +211,8 @@ def released(density, end, *sets, l0=0.01, dt=0.001):
         turned = max(turned, abs(body.theta))
         if model.step % 10 == 0:
             inside = max(inside, particles_inside_parts(model))
+        if moved_past is not None and moved > moved_past:
+            break
     return model, inside, moved, turned
 
 
@@ -239,7 +242,7 @@ def test_neutrally_buoyant_cylinder_stays():
     the end of the hold), and it sinks 0.262 l0, where it stops; the ghost interpolation and the
     Neumann form at the body do not change it (hybrid ghosts, (25) at the body: the same to 0.002
     l0 by 1 s). Staying within 0.1 l0 for 2 s needs the force right to about 0.005 %."""
-    model, inside, moved, turned = released(1000.0, 2.5, l0=0.005, dt=5.0e-4)
+    model, inside, moved, turned = released(1000.0, 2.5, l0=0.005, dt=5.0e-4, moved_past=0.1 * 0.005)
     assert model.dynamic_bodies[0].release == 0.5
     assert moved < 0.1 * 0.005, f"moved {moved / 0.005:.3f} l0"
     assert np.degrees(turned) < 0.1, f"turned {np.degrees(turned):.3f} deg"
