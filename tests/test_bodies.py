@@ -123,9 +123,9 @@ def test_momentum_is_exact_with_the_velocity_kept_by_the_shift():
 def test_internal_force_of_the_shift_falls_with_l0():
     """The shift's velocity correction is consistent, not conservative: the momentum it adds
     per unit time, against the weight of the water, falls as l0 is halved (the paper's case over
-    its first 0.3 s, as the cylinder enters the water). Measured: at most 9.6e-4 of the weight
-    at l0 = 0.02 and 1.7e-4 at 0.01 (means 3.7e-4 and 6.7e-5); the bounds are 1.5e-3 and half
-    the coarse figure."""
+    its first 0.3 s, as the cylinder enters the water). Measured: at most 7.6e-4 of the weight
+    at l0 = 0.02 and 2.1e-4 at 0.01, 0.28 of the coarse figure (means 8.0e-5 and 8.7e-5); the
+    bounds are 1.5e-3 and half the coarse figure (within 2 of each)."""
     worst = []
     for l0, dt in ((0.02, 1.0e-3), (0.01, 5.0e-4)):
         cfg, model = example_model("cylinder_drop.toml", f"fluid.spacing={l0}", f"time.dt={dt}")
@@ -163,9 +163,10 @@ def test_pressure_turns_no_round_body(rule):
     the particles' order. A fully submerged disk (l0 = 0.01) among particles jittered by up to
     0.1 l0, under the hydrostatic pressure: by coupling.torque = 'normal' (the default: the
     non-viscous reactions' normal parts at the mesh faces' midpoints) its moment is round-off
-    (measured 3e-15 N m/m), against 1.1e-3 N m/m from every reaction at its point (the paper's
-    (37), where the pair forces along x_ik carry tangential parts), which turns the body by the
-    particles' disorder. Both rules give the body the same force."""
+    (measured 3e-15 N m/m), against 1.0e-3 N m/m from every reaction at its point (the paper's
+    (37), where the pair forces along x_ik carry tangential parts; 2.7 times its bound), which
+    turns the body by the particles' disorder. Both rules give the body the same force
+    (measured 0.939 of the buoyancy; bound 10 %)."""
     from igcbsph.walls import operators as wop
 
     cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.01", f"coupling.torque={rule}")
@@ -221,7 +222,9 @@ def released(density, end, *sets, l0=0.01, dt=0.001, moved_past=None):
 def test_heavy_body_sinks_and_light_body_rises(density, direction):
     """From rest, fully submerged, for 0.25 s: the start-up acceleration of a cylinder is
     (rho_f - rho_r) g / (rho_r + rho_f) (its added mass is rho_f pi R^2); with drag it covers
-    more than half that distance, straight up or down, with no fluid particle entering it."""
+    more than half that distance, straight up or down, with no fluid particle entering it
+    (measured 0.73 and 0.61 of that distance; sideways 2e-11 and 6e-11 of the way it moves,
+    round-off, the case being mirror-symmetric)."""
     end = 0.25
     model, inside, _, _ = released(density, end, "body.0.release=0")
     body = model.dynamic_bodies[0]
@@ -267,7 +270,8 @@ def paper_case():
 @pytest.mark.slow
 def test_paper_case_sinks_then_turns_back(paper_case):
     """The cylinder falls in deeper than its radius, is stopped by buoyancy and starts back up;
-    the particle count and the body's mass do not change."""
+    the particle count and the body's mass do not change (measured: its centre 0.112 m below its
+    start at 0.35 s, bound 0.05 m; 0.030 m back up by 0.6 s, bound 0.005 m)."""
     y, body = paper_case["y"], paper_case["model"].dynamic_bodies[0]
     lowest = int(np.argmin(y))
     assert y[lowest] < body.props.centroid[1] - 0.05
@@ -284,7 +288,8 @@ def test_paper_case_keeps_the_fluid_out_of_the_cylinder(paper_case):
 def test_a_held_body_stays_until_its_release_then_moves():
     """body.release: a heavy cylinder does not move (x, v, theta exactly as set up) while held,
     and once let go sinks: faster than half the start-up acceleration with the added mass
-    rho_f pi R^2, slower than buoyancy without added mass allows."""
+    rho_f pi R^2, slower than buoyancy without added mass allows (measured 16.9 mm in 0.1 s,
+    between 8.2 and 24.5 mm)."""
     cfg, model = example_model("submerged_body.toml", "fluid.spacing=0.02", "time.dt=0.001",
                                "body.0.density=2000.0", "body.0.release=0.05")
     body = model.dynamic_bodies[0]
@@ -325,9 +330,9 @@ def test_paper_case_stays_mirror_symmetric():
     """The paper's case is mirror-symmetric about x = 0.4 (lattice, tank, disk mesh). Every
     integration point's ghost mirrors its partner's, and after 100 steps (l0 = 0.02, dt = 1e-3,
     the cylinder entering the water) the particles mirror each other to round-off (measured
-    1.6e-12 m; when a tie between two equally close faces went to the lower segment index, two
-    points on the disk's diagonals got different ghosts and the asymmetry was 2.8e-4 m by step
-    91, which later turns the cylinder)."""
+    7.1e-13 m, and the body has turned 3.6e-14 rad; when a tie between two equally close faces
+    went to the lower segment index, two points on the disk's diagonals got different ghosts and
+    the asymmetry was 2.8e-4 m by step 91, which later turns the cylinder)."""
     from scipy.spatial import cKDTree
 
     cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001")
@@ -413,14 +418,15 @@ def test_paper_case_at_water_viscosity_keeps_its_symmetry(film_case):
     round-off breaks the symmetry, and the particles' order breaks it at the scale of l0 within
     a second (under the body, where the two sides meet). Bounds over 10 s: rotation 0.01 rad,
     drift 0.1 l0; here over 1.3 s at l0 = 0.02. Measured 2.6e-6 rad and 0.0066 l0 (regression
-    bounds 1e-4 rad and 0.03 l0). Before, 2.0 rad and 0.6 l0 by 1.5 s at l0 = 0.01: the pair
-    forces' tangential parts at the disk's points gave its moment the particles' disorder
-    (coupling.torque = 'reactions', the paper's (37)), and the projection condition at the body
-    threw the film on its top off (igcb.neumann = 'projection'). At l0 = 0.02 the drift reaches
-    0.2 l0 by 3 s (rotation 2.3e-4 rad), over the bound for 10 s (README, the paper's case at
-    water's viscosity)."""
+    bounds 1e-5 rad and 0.03 l0, margins 3.9 and 4.5; the rotation grows from round-off, so it
+    may differ by a factor of a few on another platform). Before, 2.0 rad and 0.6 l0 by 1.5 s at
+    l0 = 0.01: the pair forces' tangential parts at the disk's points gave its moment the
+    particles' disorder (coupling.torque = 'reactions', the paper's (37)), and the projection
+    condition at the body threw the film on its top off (igcb.neumann = 'projection'). At
+    l0 = 0.02 the drift reaches 0.2 l0 by 3 s (rotation 2.3e-4 rad), over the bound for 10 s
+    (README, the paper's case at water's viscosity)."""
     assert film_case["turn"] < 0.01 and film_case["drift"] < 0.1, film_case
-    assert film_case["turn"] < 1e-4, f"{film_case['turn']:.2e} rad: the regression bound"
+    assert film_case["turn"] < 1e-5, f"{film_case['turn']:.2e} rad: the regression bound"
     assert film_case["drift"] < 0.03, f"{film_case['drift']:.4f} l0: the regression bound"
 
 

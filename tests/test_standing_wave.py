@@ -37,7 +37,7 @@ def test_projection_takes_the_normal_velocity_at_the_wall_not_at_the_ghost():
         (np.abs(s[:, 1]) < 1e-12) & (s[:, 0] > away) & (s[:, 0] < 0.5 - away)
     )
     assert flat.sum() > 100
-    assert np.abs(at_wall[flat] - exact[flat]).max() < 1e-9 * rate
+    assert np.abs(at_wall[flat] - exact[flat]).max() < 1e-9 * rate  # exact: measured 9e-18 rate, round-off
     # the ghost's value is off by c times its distance from the wall
     off = np.abs(at_ghost[flat] - exact[flat])
     assert np.allclose(off, rate * 0.5 * B.d[flat], rtol=0.02)
@@ -98,8 +98,9 @@ def test_standing_wave_keeps_its_period_and_energy():
     condition read at the wall (under (25) a particle in a floor corner oscillates, growing, and
     blows the run up at 2.4 s; read at the ghost, the wave's kinetic energy trebles in 0.6 s).
     Measured with the default shifting: period +0.51 %, amplitude after 5 periods 0.917 (1.72 %
-    lost per period); without shifting +0.76 %, 0.942 (1.19 %; with hybrid ghosts and the wall
-    fit's wetted threshold at 0.15: +0.99 %, 0.919)."""
+    lost per period), start amplitude +3.2 % (all within 4 of their bounds); without shifting
+    +0.76 %, 0.942 (1.19 %; with hybrid ghosts and the wall fit's wetted threshold at 0.15:
+    +0.99 %, 0.919)."""
     l0 = 0.02
     cfg, model = example_model("standing_wave.toml", f"fluid.spacing={l0}")
     dt = cfg.time.dt
@@ -132,11 +133,11 @@ def test_wall_projection_lets_a_cylinder_rise_out_of_the_water():
     381 N (6 times the body's weight) threw it up to a draft of 0.06 R (centre at 0.547 m) and
     the run failed at 1.0 s. Points whose fit centre holds less than 0.15 of a kernel of water
     take (25) instead. Bounds: the run reaches 1.3 s and the draft stays above 0.6 R (measured
-    0.92 R at the highest; equilibrium 1.49 R); the net force on the body in any one step after
-    0.5 s stays under 10 of its weights (measured 0.75; 5.8 on alpha = 0.005 with the
-    extrapolated wall pressure, 382 on alpha = 0.02 with it, 49.9 when the wall fit extrapolates
-    the film on the body's top unguarded; with the air's pressure at the points in the air
-    alone it blows up at 0.8 s)."""
+    0.93 R at the highest; equilibrium 1.49 R); the net force on the body in any one step after
+    0.5 s stays under 10 of its weights (measured 1.58, within 7 of the bound; 5.8 on
+    alpha = 0.005 with the extrapolated wall pressure, 382 on alpha = 0.02 with it, 49.9 when the
+    wall fit extrapolates the film on the body's top unguarded; with the air's pressure at the
+    points in the air alone it blows up at 0.8 s)."""
     cfg, model = example_model(
         "cylinder_drop.toml", "fluid.spacing=0.01", "fluid.viscosity=1e-6", "kernel.radius=3.65",
         "igcb.neumann=projection", "igcb.projection_velocity=wall",

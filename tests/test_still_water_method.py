@@ -351,7 +351,8 @@ def test_still_water_at_water_viscosity_stays_still_on_the_defaults():
     Measured with the default shifting: fastest 1.31e-3 sqrt(g H) (at 2 s, 5.5e-4 by 6 s), rms
     1.9e-4 sqrt(g H), pressure error 0.04 %, surface 0.12 l0, kinetic energy 5.3e-6 J/m over 2-4 s
     and 3.6e-6 over 4-6 s (without shifting: 1.18e-3, 1.8e-4, 0.04 %, 0.14 l0, 5.6e-6 and 4.0e-6);
-    the regression bound on the fastest is 1.5e-3 (1.3 times the figure without shifting). With
+    the regression bound on the fastest is 1.5e-3 (1.3 times the figure without shifting), on
+    the pressure error 0.1 % (measured 0.043 %, margin 2.3). With
     igcb.dry_pressure = 'clipped' (the air's pressure by the sign of the fit alone) the contact
     lines stir: 9.1e-3 sqrt(g H) at 3.9 s; on alpha = 0.005 with the extrapolated wall pressure
     (the defaults before) 1.16e-3 here, but at the example's own l0 = 0.005 the targets held to
@@ -362,6 +363,7 @@ def test_still_water_at_water_viscosity_stays_still_on_the_defaults():
     assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
     assert fastest.max() <= 1.5e-3, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
     assert err.mean() <= 0.005, f"pressure error {err.mean():.2e} of rho g H"
+    assert err.mean() <= 1e-3, f"pressure error {err.mean():.2e} of rho g H: the regression bound"
     assert surface.max() <= 0.5, f"surface moved {surface.max():.2f} l0"
 
 
@@ -402,7 +404,9 @@ def test_deep_still_water_over_a_periodic_floor_stays_still_on_the_defaults(tmp_
     error 0.5 % of rho g H, surface within 0.5 l0, and the kinetic energy over 3-4 s no larger
     than over 2-3 s. Measured: fastest 2.6e-5 sqrt(g H), rms 4.2e-6 sqrt(g H), pressure error
     0.027 %, surface 0.063 l0, kinetic energy 2.7e-9 J/m over 2-3 s and 7.2e-11 over 3-4 s (it
-    halves every 0.2 s); the regression bound on the fastest, 1e-4, is four times the figure.
+    halves every 0.2 s); the regression bounds: on the fastest 1e-4 (margin 4), on the rms
+    1e-5 (margin 2.4), on the pressure error 0.06 % (measured 0.0266 %, margin 2.3), on the
+    kinetic energy over 3-4 s a tenth of that over 2-3 s (measured 0.027, margin 3.7).
     At l0 = 0.01 over 20 s by hand: fastest 7.4e-7 sqrt(g H), kinetic energy 3.4e-13 J/m over
     2-4 s and 1.9e-20 over 18-20 s, pressure error 0.012 % over 10-20 s, surface 0.062 l0
     (README, still water)."""
@@ -412,8 +416,11 @@ def test_deep_still_water_over_a_periodic_floor_stays_still_on_the_defaults(tmp_
     t, fastest, rms, ke, err, surface = still_rows(build_model(cfg), cfg.time.dt, cfg.time.end, l0=0.02, H=0.8).T
     assert fastest.max() <= 0.005 and rms.max() <= 0.001, f"fastest {fastest.max():.2e}, rms {rms.max():.2e} sqrt(gH)"
     assert fastest.max() <= 1e-4, f"fastest {fastest.max():.2e} sqrt(gH): the regression bound"
+    assert rms.max() <= 1e-5, f"rms {rms.max():.2e} sqrt(gH): the regression bound"
     assert ke[t >= 3.0].mean() <= ke[t < 3.0].mean(), f"kinetic energy {ke[t < 3.0].mean():.2e} -> {ke[t >= 3.0].mean():.2e} J/m"
+    assert ke[t >= 3.0].mean() <= 0.1 * ke[t < 3.0].mean(), f"kinetic energy {ke[t < 3.0].mean():.2e} -> {ke[t >= 3.0].mean():.2e} J/m: the regression bound"
     assert err.mean() <= 0.005, f"pressure error {err.mean():.2e} of rho g H"
+    assert err.mean() <= 6e-4, f"pressure error {err.mean():.2e} of rho g H: the regression bound"
     assert surface.max() <= 0.5, f"surface moved {surface.max():.2f} l0"
 
 

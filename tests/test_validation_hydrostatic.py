@@ -42,21 +42,36 @@ def still_water(request):
 
 
 @pytest.mark.slow
-def test_pressure_is_hydrostatic(still_water):
+def test_pressure_is_hydrostatic(still_water, request):
+    """Mean |p - rho g (H - y)| / (rho g H), 1.5-2 s: bounds 2 % overall and 5 % within 3 l0 of
+    the walls. Measured: 1 point 0.042 % and 0.038 %, regression bounds 0.1 % and 0.1 % (margins
+    2.4 and 2.6); 4 points 0.115 % and 0.103 %, regression bounds 0.3 % and 0.3 % (margins 2.6
+    and 2.9)."""
     assert still_water["error"] <= 0.02
     assert still_water["near"] <= 0.05
+    regression = {1: 1e-3, 4: 3e-3}[request.node.callspec.params["still_water"]]
+    assert still_water["error"] <= regression, f"mean error {still_water['error']:.2e}: the regression bound"
+    assert still_water["near"] <= regression, f"near-wall error {still_water['near']:.2e}: the regression bound"
 
 
 @pytest.mark.slow
-def test_walls_carry_the_weight(still_water):
+def test_walls_carry_the_weight(still_water, request):
     # the fluid pushes the walls down: fy of the walls is minus the weight of the water
+    # bound 1 %; measured 1 point 1.7e-6, regression bound 5e-6 (margin 2.9); 4 points 1.15e-4,
+    # regression bound 3e-4 (margin 2.6)
     rel = np.abs(-still_water["force"] / still_water["weight"] - 1.0)
     assert rel.max() <= 0.01
+    regression = {1: 5e-6, 4: 3e-4}[request.node.callspec.params["still_water"]]
+    assert rel.max() <= regression, f"wall force off the weight by {rel.max():.2e}: the regression bound"
 
 
 @pytest.mark.slow
-def test_water_comes_to_rest_and_stays_out_of_the_walls(still_water):
+def test_water_comes_to_rest_and_stays_out_of_the_walls(still_water, request):
+    # fastest particle after 1 s: bound 0.01 sqrt(g H); measured 1 point 3.8e-4 sqrt(g H),
+    # regression bound 1e-3 (margin 2.6); 4 points 5.3e-3 (within 2 of the bound, none needed)
     assert still_water["speed"] < 0.01 * np.sqrt(G * H)
+    if request.node.callspec.params["still_water"] == 1:
+        assert still_water["speed"] < 1e-3 * np.sqrt(G * H), "the regression bound"
     assert still_water["inside"] == 0
 
 
@@ -73,7 +88,12 @@ def first_step_slope(*overrides):
 
 @pytest.mark.parametrize("n_ip", [1, 4])
 def test_first_step_has_the_hydrostatic_slope(n_ip):
-    assert first_step_slope(f"wall.0.integration_points={n_ip}") == pytest.approx(1.0, abs=0.02)
+    """Bound 2 %. Measured: 1 point 1.00005, regression bound 1.5e-4 (margin 3); 4 points
+    1.0077 (within 3 of the bound, none needed)."""
+    slope = first_step_slope(f"wall.0.integration_points={n_ip}")
+    assert slope == pytest.approx(1.0, abs=0.02)
+    if n_ip == 1:
+        assert slope == pytest.approx(1.0, abs=1.5e-4), f"slope {slope:.6f}: the regression bound"
 
 
 def test_mirrored_divergence_velocity_doubles_the_first_slope():
@@ -82,7 +102,8 @@ def test_mirrored_divergence_velocity_doubles_the_first_slope():
 
 
 def test_shepard_ghosts_under_read_the_slope():
-    """Confirmed: one-sided Shepard ghosts next to the wall give about 0.77 of the slope."""
+    """Confirmed: one-sided Shepard ghosts next to the wall give about 0.76 of the slope
+    (measured 0.762)."""
     assert first_step_slope("igcb.ghost=shepard") < 0.9
 
 
@@ -105,7 +126,11 @@ def test_no_odd_even_pressure_oscillation_at_the_corners(overrides):
     full lattice sum, which the one-point rule reproduces). Under the paper's (25) the corners
     then start an odd-even pressure oscillation (the example at l0 = 0.005 blew up at step 339),
     so the default is the projection form. From step 21 to 60 the worst particle must stay within
-    10 % of rho g H (measured at r_e = 3.3 l0 with igcb.neumann = "auto", (25) at one point:
-    1 point 0.44 %, 4 points 4.8 %; 4 points under (25), igcb.neumann = "paper": 244 %)."""
+    10 % of rho g H (measured on the defaults: 1 point 0.48 %, regression bound 1.2 % (margin
+    2.5); 4 points 7.3 %, within the bound; at r_e = 3.3 l0 with igcb.neumann = "auto", (25) at
+    one point: 1 point 0.44 %, 4 points 4.8 %; 4 points under (25), igcb.neumann = "paper":
+    244 %)."""
     worst = largest_pressure_errors(60, *overrides)
     assert worst[20:].max() < 0.10, f"largest error {worst[20:].max():.3f} of rho g H (steps 21-60)"
+    if overrides == ("wall.0.integration_points=1",):
+        assert worst[20:].max() < 0.012, f"largest error {worst[20:].max():.4f} of rho g H: the regression bound"

@@ -13,9 +13,9 @@ def test_taylor_green_decay_rate():
 
     50 x 50 particles (l0 = 0.02, dt = 0.002 s, 500 steps): the coarsest lattice at which the
     kernel (r_e = 3.65 l0 = 0.073) still resolves the vortex (wavelength 1) well; it runs in about
-    half a minute. On the defaults, shifting scaled by the largest speed, the rate is -0.8 % off
-    (+7.7 % at A = 2; Lind's |u_i| form: +83 % at A = 2, +19 % at A = 6; without shifting the
-    lattice collapses by t = 0.3 s).
+    half a minute. On the defaults, shifting scaled by the largest speed, the rate is -0.9 % off
+    (measured 0.7822 1/s, within 4 of the bound; +7.7 % at A = 2; Lind's |u_i| form: +83 % at
+    A = 2, +19 % at A = 6; without shifting the lattice collapses by t = 0.3 s).
     """
     cfg, model = example_model("taylor_green.toml", "fluid.spacing=0.02", "time.dt=0.002")
     t, speed = [0.0], [np.linalg.norm(model.particles.u, axis=1).max()]
@@ -42,7 +42,8 @@ def test_elliptical_drop_semi_major_axis():
     """The semi-major axis at t = 0.0076 s within 2 % of the ODE's (1.9445 m).
 
     l0 = 0.05 m (1,245 particles, 152 steps of 5e-5 s); the axis is the topmost particle plus
-    half a spacing, the surface it stands for.
+    half a spacing, the surface it stands for. Measured -0.55 % at the top and at the bottom
+    (within 4 of the bound). The area check tests the ODE's solution alone (measured 4.6e-13).
     """
     cfg, model = example_model("elliptical_drop.toml", "fluid.spacing=0.05")
     while model.time < cfg.time.end - 1e-12:

@@ -113,14 +113,20 @@ def channel(request):
 
 @pytest.mark.slow
 def test_channel_startup_profiles_within_2_percent(channel):
+    # measured at L/16: Couette 0.30 %, Poiseuille 0.73 % (the largest of the three times; within
+    # 7 of the bound)
     fine = channel[CHANNEL_RUNS[-1][0]]
     assert max(fine["startup"]) <= STARTUP_TOL, f"start-up errors {fine['startup']} (tolerance {STARTUP_TOL})"
 
 
 @pytest.mark.slow
-def test_channel_steady_profile_within_1_percent(channel):
+def test_channel_steady_profile_within_1_percent(channel, request):
+    # measured at L/16: Couette 0.081 %, regression bound 0.2 % (margin 2.5); Poiseuille 0.74 %
+    # (within 2 of the bound, none needed)
     fine = channel[CHANNEL_RUNS[-1][0]]
     assert fine["steady"] <= STEADY_TOL, f"steady error {fine['steady']:.4f} (tolerance {STEADY_TOL})"
+    if request.node.callspec.params["channel"] == "couette.toml":
+        assert fine["steady"] <= 2e-3, f"steady error {fine['steady']:.5f}: the regression bound"
 
 
 @pytest.mark.slow
@@ -167,6 +173,7 @@ def test_cavity_centreline_velocities_match_ghia():
     lid = cfg.wall[1].motion.surface_velocity[0]
     du = np.abs(u_sum / n - GHIA_RE100_U[:, 1]) / lid
     dv = np.abs(v_sum / n - GHIA_RE100_V[:, 1]) / lid
+    # measured (README, validation, "now"): 0.0134 and 0.0241 of the lid speed, within 4 of the bound
     assert du.max() <= CAVITY_TOL and dv.max() <= CAVITY_TOL, f"u errors {du}, v errors {dv} (tolerance {CAVITY_TOL})"
 
 
