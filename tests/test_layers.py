@@ -26,37 +26,44 @@ def module_name(path):
     return ".".join(path.relative_to(SRC).with_suffix("").parts).removesuffix(".__init__").removesuffix("__init__")
 
 
+def is_module(dotted):
+    """A module or subpackage of igcbsph ('walls.ghosts', 'run'), not a name defined in one."""
+    path = SRC / dotted.replace(".", "/")
+    return path.with_suffix(".py").exists() or path.is_dir()
+
+
+def targets(node, package):
+    """What an import statement seen from `package` (a list of names) brings in from igcbsph:
+    dotted module names, or ':NAME' for a name of the package's own API (its __init__)."""
+    if isinstance(node, ast.Import):
+        return [a.name.removeprefix("igcbsph").lstrip(".") for a in node.names if a.name.split(".")[0] == "igcbsph"]
+    if not node.level:  # an absolute import
+        if node.module and node.module.split(".")[0] == "igcbsph":
+            return [node.module.removeprefix("igcbsph").lstrip(".")]
+        return []
+    base = package[: len(package) - (node.level - 1)]
+    if node.module:
+        return [".".join([*base, node.module])]
+    found = []
+    for a in node.names:
+        dotted = ".".join([*base, a.name])
+        found.append(dotted if is_module(dotted) else (".".join(base) if base else "") + ("" if base else f":{a.name}"))
+    return found
+
+
 def package_imports(path):
     """(imported module under igcbsph, line, inside a function) for every import of the package."""
-    tree = ast.parse(path.read_text())
-    here = module_name(path).split(".")
+    here = module_name(path).split(".") if module_name(path) else []
     package = here if path.name == "__init__.py" else here[:-1]
     found = []
 
     def visit(node, in_function):
         for child in ast.iter_child_nodes(node):
-            nested = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
-            if isinstance(child, ast.ImportFrom):
-                if child.level:
-                    base = package[: len(package) - (child.level - 1)] if child.level > 1 else package
-                    target = [p for p in base if p] + ([child.module] if child.module else [])
-                    target = ".".join(target)
-                    if child.module:
-                        found.append((target, child.lineno, in_function))
-                    else:
-                        for a in child.names:
-                            dotted = f"{target}.{a.name}" if target else a.name
-                            # a name of the package's own API (its __init__), not a module
-                            is_module = (SRC / dotted.replace(".", "/")).with_suffix(".py").exists() or (SRC / dotted.replace(".", "/")).is_dir()
-                            found.append((dotted if is_module else (target or "") + (f":{a.name}" if not target else ""), child.lineno, in_function))
-                elif child.module and child.module.split(".")[0] == "igcbsph":
-                    found.append((child.module.removeprefix("igcbsph").lstrip("."), child.lineno, in_function))
-            elif isinstance(child, ast.Import):
-                found.extend((a.name.removeprefix("igcbsph").lstrip("."), child.lineno, in_function)
-                             for a in child.names if a.name.split(".")[0] == "igcbsph")
-            visit(child, nested)
+            if isinstance(child, (ast.Import, ast.ImportFrom)):
+                found.extend((t, child.lineno, in_function) for t in targets(child, package))
+            visit(child, in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
 
-    visit(tree, False)
+    visit(ast.parse(path.read_text()), False)
     return found
 
 

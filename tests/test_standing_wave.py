@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from helpers import EXAMPLES, example_model, half_plane_lattice
+from helpers import example_model, half_plane_lattice
 
 L, H, A, G = 1.0, 0.5, 0.01, 9.8
 K = np.pi / L
