@@ -88,6 +88,7 @@ class Model:
         self.step = 0
         self._timer = {}
         self.coupling = coupling.Coupling(solver.preconditioner_reuse)
+        self.static_pairs = {}  # pairs among integration points and fit centres, kept while no part moves
         self.reset_caches()
         K = self.boundary.size if self.boundary else 0
         self.reaction = np.zeros((K, 2))
@@ -140,31 +141,46 @@ class Model:
         self.update_neighbours()
 
     # -- pieces of the step, each one equation -------------------------------------------
-    def update_neighbours(self):
-        """Pairs, summation density (13)+(18), free-surface flags and the ghost interpolation."""
+    def update_neighbours(self, walls=True):
+        """Pairs, summation density (13)+(18) and free-surface flags; with walls, the ghosts'
+        interpolation too (which shifting, run in between, does not read)."""
         P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
             self.pairs = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True)
             if B:
                 self.wpairs = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box)
-                self.gpairs = find_pairs(B.xg, P.x, c.r_e, c.h, c.kernel, c.box)
-                self.gwpairs = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
         with self._phase("operators"):
             q = self.pairs
             P.rho = op.density(q.start, q.j, q.w, P.m, c.w0)
             if B:
                 wq = self.wpairs
                 P.rho += c.rho0 * wop.volume_sum(wq.start, wq.j, wq.w, B.w)  # (18)
-                fit = self.projection_at is not None and c.wall_fit
-                self.ghosts = conditions.ghost_rows(c, P.x, P.m / P.rho, B, self.gpairs, self.gwpairs, fit)
             P.surface = P.rho < c.beta * c.rho0
             # a film or a drop on a wall: the walls' part (18) can lift its density above beta,
             # and with a handful of fluid neighbours its row of (4) is nearly all wall part, so
             # it takes p = 0 (a surface particle under either surface condition)
             self.sparse = np.diff(q.start) < c.surface_neighbours
             P.surface |= self.sparse
-            if B:
-                conditions.pressure_rows(c, self.ghosts, self.gpairs, P.surface, P.p)
+        if B and walls:
+            self.update_ghosts()
+
+    def update_ghosts(self):
+        """The ghosts' pairs and rows (23)-(24), the wall fit and the dry points (walls.conditions)."""
+        P, c, B = self.particles, self.c, self.boundary
+        with self._phase("neighbours"):
+            self.gpairs = find_pairs(B.xg, P.x, c.r_e, c.h, c.kernel, c.box)
+            if self.static_pairs.get("ghost_wall") is None:
+                # ghosts to integration points: fixed while no part moves
+                gw = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
+                self.static_pairs["ghost_wall"] = gw if B.static else None
+                self.gwpairs = gw
+            else:
+                self.gwpairs = self.static_pairs["ghost_wall"]
+        with self._phase("operators"):
+            fit = self.projection_at is not None and c.wall_fit
+            static = self.static_pairs if B.static else None
+            self.ghosts = conditions.ghost_rows(c, P.x, P.m / P.rho, B, self.gpairs, self.gwpairs, fit, static)
+            conditions.pressure_rows(c, self.ghosts, self.gpairs, P.surface, P.p)
 
     def wall_velocity(self, u, condition=True):
         """u at the integration points: the mirror (27)-(30) of the ghosts' if condition, else a copy."""
@@ -351,8 +367,9 @@ class Model:
         if self.boundary:
             self.boundary.set_time(self.time)
             self.check_overlap()
-        self.update_neighbours()
-        if self.c.shifting > 0.0:
+        shifting = self.c.shifting > 0.0
+        self.update_neighbours(walls=not shifting)
+        if shifting:
             self.shift(dt)
             self.update_neighbours()
         return StepReport(phases=dict(self._timer), poisson=report)

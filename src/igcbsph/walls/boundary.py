@@ -8,6 +8,7 @@ from ..errors import CaseError
 from . import meshes
 from .motion import (
     RigidState,
+    moves,
     place,
     point_kinematics,
     prescribed,
@@ -75,6 +76,11 @@ class Boundary:
     @property
     def size(self):
         return len(self.w)
+
+    @property
+    def static(self):
+        """No part moves: every part a wall whose motion, if any, only slides its surface."""
+        return all(p.motion is not None and not moves(p.motion) for p in self.parts)
 
     def set_time(self, t):
         """Prescribed parts move to time t; bodies keep the state their dynamics gave them."""

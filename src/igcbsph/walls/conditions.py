@@ -43,9 +43,11 @@ class GhostRows:
     dry: np.ndarray = None
 
 
-def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed) -> GhostRows:
+def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed, static=None) -> GhostRows:
     """The ghosts' interpolation and, where fit_needed or igcb.dry_pressure = 'atmospheric', the
-    wall fit about a point WALL_FIT_CENTRE l0 inside each wall point, for fluid at x of volumes vol."""
+    wall fit about a point WALL_FIT_CENTRE l0 inside each wall point, for fluid at x of volumes
+    vol. static: a dict that keeps the fit centres' pairs with the integration points while no
+    part moves (None: found afresh)."""
     gp = gpairs
     kernel_sum = wop.volume_sum(gp.start, gp.j, gp.w, vol) + wop.volume_sum(gwpairs.start, gwpairs.j, gwpairs.w, B.w)
     # MLS rows are guarded against an ill-posed fit, as the wall fit's below
@@ -60,7 +62,11 @@ def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed) -> GhostRows:
         out = B.xg - B.s
         centre = B.s + WALL_FIT_CENTRE * c.l0 * out / np.linalg.norm(out, axis=1)[:, None]
         cq = find_pairs(centre, x, c.r_e, c.h, c.kernel, c.box)
-        cw = find_pairs(centre, B.x, c.r_e, c.h, c.kernel, c.box)
+        cw = static.get("centre_wall") if static is not None else None
+        if cw is None:
+            cw = find_pairs(centre, B.x, c.r_e, c.h, c.kernel, c.box)
+            if static is not None:
+                static["centre_wall"] = cw
         water = wop.volume_sum(cq.start, cq.j, cq.w, vol)
         centre_sum = water + wop.volume_sum(cw.start, cw.j, cw.w, B.w)
         # a point with only a film or a drop by it is not wetted: the projection there would hold

@@ -45,6 +45,11 @@ def prescribed(motion, t) -> RigidState:
     return RigidState(c, theta, v, omega, a, alpha)
 
 
+def moves(motion) -> bool:
+    """Whether a case file's motion displaces or turns its part (a surface velocity does not)."""
+    return bool(any(motion.velocity) or any(motion.amplitude) or motion.omega or motion.angle_amplitude)
+
+
 def rotation(theta):
     ct, st = math.cos(theta), math.sin(theta)
     return np.array([[ct, -st], [st, ct]])
