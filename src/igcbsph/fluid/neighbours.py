@@ -125,10 +125,10 @@ def _offset(d, a, length, periodic):
 
 
 @numba.njit(cache=True, parallel=True)
-def _search(xq, xs, r_e, h, kind, lower, length, periodic, exclude_self, fill, start, jj, xij, rr, ww, ff):
-    """One sweep over the queries: count neighbours (fill=False) or write them (fill=True)."""
-    origin, size, ncell = _grid(xs, xq, r_e, lower, length, periodic)
-    cell_start, order = _bin(xs, origin, size, ncell, periodic)
+def _search(xq, xs, r_e, h, kind, length, periodic, exclude_self, grid, fill, start, jj, xij, rr, ww, ff):
+    """One sweep over the queries: count neighbours (fill=False) or write them (fill=True), with
+    the sources binned once for both sweeps (grid: origin, size, ncell, cell_start, order)."""
+    origin, size, ncell, cell_start, order = grid
     nq = xq.shape[0]
     counts = np.zeros(nq, dtype=np.int64)
     r2max = r_e * r_e
@@ -195,7 +195,9 @@ def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False) ->
             k = int(np.argmax(far))
             raise RunFailure(f"{name} point {k} at ({x[k, 0]:.3g}, {x[k, 1]:.3g}) m is over {FAR:.0e} r_e from the domain "
                              "in the neighbour search: the run has diverged")
-    args = (xq, xs, float(r_e), float(h), int(kind), box.lower, box.length, box.periodic, exclude_self)
+    origin, size, ncell = _grid(xs, xq, float(r_e), box.lower, box.length, box.periodic)
+    grid = (origin, size, ncell, *_bin(xs, origin, size, ncell, box.periodic))
+    args = (xq, xs, float(r_e), float(h), int(kind), box.length, box.periodic, exclude_self, grid)
     empty_i = np.empty(0, dtype=np.int64)
     empty_f = np.empty(0)
     start = np.zeros(len(xq) + 1, dtype=np.int64)
