@@ -47,7 +47,7 @@ def targets(node, package):
     found = []
     for a in node.names:
         dotted = ".".join([*base, a.name])
-        found.append(dotted if is_module(dotted) else (".".join(base) if base else "") + ("" if base else f":{a.name}"))
+        found.append(dotted if is_module(dotted) else ".".join(base) if base else f":{a.name}")
     return found
 
 

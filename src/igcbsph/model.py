@@ -63,6 +63,9 @@ class Constants:
         return float(w(0.0, self.h, self.kernel))
 
 
+RIGID_FIELDS = ("c", "theta", "v", "omega", "a", "alpha")  # a part's RigidState, as a checkpoint keeps it
+
+
 @dataclass
 class StepReport:
     phases: dict = field(default_factory=dict)
@@ -112,7 +115,7 @@ class Model:
                 "x": P.x, "u": P.u, "p": P.p, "m": P.m}
         if self.boundary:
             for k, part in enumerate(self.boundary.parts):
-                for f in ("c", "theta", "v", "omega", "a", "alpha"):
+                for f in RIGID_FIELDS:
                     data[f"part{k}_{f}"] = np.asarray(getattr(part.state, f))
             data["p_wall"] = self.p_wall
         data.update({f"precond_{k}": v for k, v in self.preconditioners.state().items()})
@@ -128,7 +131,7 @@ class Model:
         self.step, self.time, self.kept_out = int(data["step"]), float(data["time"]), int(data["kept_out"])
         if self.boundary:
             for k, part in enumerate(self.boundary.parts):
-                for f in ("c", "theta", "v", "omega", "a", "alpha"):
+                for f in RIGID_FIELDS:
                     v = data[f"part{k}_{f}"]
                     setattr(part.state, f, float(v) if v.ndim == 0 else np.array(v))
             self.p_wall = np.array(data["p_wall"])
@@ -169,13 +172,12 @@ class Model:
         P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
             self.gpairs = find_pairs(B.xg, P.x, c.r_e, c.h, c.kernel, c.box)
-            if self.static_pairs.get("ghost_wall") is None:
-                # ghosts to integration points: fixed while no part moves
-                gw = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
-                self.static_pairs["ghost_wall"] = gw if B.static else None
-                self.gwpairs = gw
-            else:
-                self.gwpairs = self.static_pairs["ghost_wall"]
+            # ghosts to integration points: fixed while no part moves
+            self.gwpairs = self.static_pairs.get("ghost_wall")
+            if self.gwpairs is None:
+                self.gwpairs = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
+                if B.static:
+                    self.static_pairs["ghost_wall"] = self.gwpairs
         with self._phase("operators"):
             fit = self.projection_at is not None and c.wall_fit
             static = self.static_pairs if B.static else None

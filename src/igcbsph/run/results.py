@@ -172,7 +172,7 @@ def read_table(path, key: str, needed=()) -> dict[str, dict[str, np.ndarray]]:
 
 @dataclass
 class WallTable:
-    """walls.csv, one wall: the fluid's force and torque (about the origin) on it, per step."""
+    """walls.csv, one wall: the fluid's force on it and torque about its reference point, per step."""
 
     step: np.ndarray
     time: np.ndarray  # [s]
