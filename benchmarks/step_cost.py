@@ -129,7 +129,7 @@ def main():
     print(f"first process, empty numba cache (JIT compile + set-up + 1 step): {compile_s:.1f} s")
     print(f"solver {args.solver} + {args.preconditioner}, {'mesh tank' if args.walls else 'periodic sides'}, "
           f"median over {args.steps} steps after 5 warm-up steps")
-    names = ["neighbours", "operators", "poisson_assembly", "poisson_solve"]
+    names = ["neighbours", "density", "ghosts", "predictor", "poisson_assembly", "poisson_solve", "corrector", "shifting"]
     print(f"{'particles':>9} {'threads':>7} {'step ms':>8} " + " ".join(f"{n[:14]:>14}" for n in names) + f" {'1st step s':>10}")
     for r in rows:
         print(f"{r['particles']:>9} {r['threads']:>7} {r['median_step'] * 1e3:8.1f} "

@@ -305,25 +305,63 @@ def test_a_held_body_stays_until_its_release_then_moves():
     assert 0.5 * 0.5 * accel * 0.1**2 < drop < 0.5 * bare * 0.1**2
 
 
-def test_coupling_that_does_not_converge_on_kept_responses_solves_them_afresh(monkeypatch):
-    """With no Newton iteration allowed on the kept pressure responses, every step of the
-    coupled solve must fall back to fresh responses, and so follow, to round-off, the run that
-    solves them afresh every step (poisson.preconditioner_reuse = 1). 60 steps of the paper's
-    case at l0 = 0.02, the cylinder entering the water."""
-    import igcbsph.bodies.coupling as coupling_module
+def _entering_cylinder(*overrides):
+    """The paper's case at l0 = 0.02, the cylinder thrown into the water from the first step."""
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", *overrides)
+    model.dynamic_bodies[0].v[1] = -1.0
+    return cfg, model
+
+
+def test_coupled_solve_meets_the_bodies_equations_with_the_pressure_the_fluid_gets():
+    """The accelerations the implicit coupling hands to (26) must be those (31)-(32) give with
+    the force the fluid's corrector then books on the body from the final pressure: m z = F + m g,
+    to the solve's tolerance. The check reads the corrector's reactions, not the coupling's own.
+    60 steps of the cylinder entering the water, with keep-out off (its impulses come after the
+    solve, on purpose). Measured worst 9.1e-9 of the largest force, bound 1e-7 (the Poisson
+    tolerance is 1e-8); the lagged scheme is 1.0 off (a whole force)."""
+
+    def worst(*overrides):
+        cfg, model = _entering_cylinder("igcb.keep_out=0", *overrides)
+        body = model.dynamic_bodies[0]
+        seen = []
+        solve_pressure = model.solve_pressure
+
+        def recording(*args):
+            out = solve_pressure(*args)
+            seen.append([*body.state.a, body.state.alpha])  # what (26) took this step
+            return out
+
+        model.solve_pressure = recording
+        error = 0.0
+        for _ in range(60):
+            model.advance(cfg.time.dt)
+            fx, fy, torque = model.forces[body.part]
+            lhs = np.array([body.mass, body.mass, body.props.inertia]) * np.array(seen[-1])
+            rhs = np.array([fx + body.mass * model.c.g[0], fy + body.mass * model.c.g[1], torque])
+            error = max(error, np.abs(lhs - rhs).max() / max(np.abs(rhs).max(), body.mass * 9.8))
+        return error
+
+    assert worst() < 1e-7
+    assert worst("coupling.scheme=staggered") > 1e-3  # the check can fail
+
+
+def test_coupling_with_a_kept_schur_complement_follows_the_fresh_one():
+    """The Schur complement of the coupled solve is only its preconditioner: kept for 10 steps
+    (the default) or built afresh every step (poisson.preconditioner_reuse = 1), the cylinder
+    must follow the same path to the solve's tolerance. 60 steps entering the water, with the
+    direct solver so that only the Schur complement differs; measured: x, y and v the same to every
+    digit, theta and omega within 4e-16, bound 1e-8 relative, 1e-12 absolute."""
 
     def trajectory(*overrides):
-        cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001", *overrides)
+        cfg, model = _entering_cylinder("poisson.solver=direct", *overrides)
         body = model.dynamic_bodies[0]
-        body.v[1] = -1.0  # into the water from the first step
         for _ in range(60):
             model.advance(cfg.time.dt)
         return np.array([*body.x, body.theta, *body.v, body.omega])
 
-    fresh = trajectory("poisson.preconditioner_reuse=1", "poisson.solver=direct")
-    monkeypatch.setattr(coupling_module, "COUPLING_ITERATIONS", 0)
-    fallback = trajectory("poisson.preconditioner_reuse=10", "poisson.solver=direct")
-    assert np.allclose(fallback, fresh, rtol=1e-9, atol=1e-12), (fallback, fresh)
+    fresh = trajectory("poisson.preconditioner_reuse=1")
+    kept = trajectory("poisson.preconditioner_reuse=10")
+    assert np.allclose(kept, fresh, rtol=1e-8, atol=1e-12), (kept, fresh)
 
 
 def test_paper_case_stays_mirror_symmetric():

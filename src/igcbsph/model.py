@@ -103,7 +103,7 @@ class Model:
         self.update_neighbours()
 
     def reset_caches(self):
-        """Forget what is reused across steps: the preconditioner, the bodies' pressure responses."""
+        """Forget what is reused across steps: the preconditioner, the coupling's Schur complement."""
         self.preconditioners = PreconditionerCache(self.solver_settings)
         self.coupling.reset()
 
@@ -119,7 +119,7 @@ class Model:
                     data[f"part{k}_{f}"] = np.asarray(getattr(part.state, f))
             data["p_wall"] = self.p_wall
         data.update({f"precond_{k}": v for k, v in self.preconditioners.state().items()})
-        data.update({f"response_{k}": v for k, v in self.coupling.state().items()})
+        data.update({f"coupling_{k}": v for k, v in self.coupling.state().items()})
         return data
 
     def restore(self, data: dict):
@@ -140,7 +140,7 @@ class Model:
         self.reaction_viscous = np.zeros_like(self.reaction)
         self.reset_caches()
         self.preconditioners.restore({k[len("precond_"):]: v for k, v in data.items() if k.startswith("precond_")})
-        self.coupling.restore({k[len("response_"):]: v for k, v in data.items() if k.startswith("response_")})
+        self.coupling.restore({k[len("coupling_"):]: v for k, v in data.items() if k.startswith("coupling_")})
         self.update_neighbours()
 
     # -- pieces of the step, each one equation -------------------------------------------
@@ -152,7 +152,7 @@ class Model:
             self.pairs = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True)
             if B:
                 self.wpairs = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box)
-        with self._phase("operators"):
+        with self._phase("density"):
             q = self.pairs
             P.rho = op.density(q.start, q.j, q.w, P.m, c.w0)
             if B:
@@ -178,7 +178,7 @@ class Model:
                 self.gwpairs = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
                 if B.static:
                     self.static_pairs["ghost_wall"] = self.gwpairs
-        with self._phase("operators"):
+        with self._phase("ghosts"):
             fit = self.projection_at is not None and c.wall_fit
             static = self.static_pairs if B.static else None
             self.ghosts = conditions.ghost_rows(c, P.x, P.m / P.rho, B, self.gpairs, self.gwpairs, fit, static)
@@ -247,13 +247,18 @@ class Model:
                 system = assembly.assemble(c, P, self.pairs, unknown, rhs, mirror)
         with self._phase("poisson_solve"):
             poisson = assembly.PoissonSystem(system, self.preconditioners)
-            p, report = poisson.solve(system.b, P.p[poisson.unknown])
-            self.preconditioners.report(report.iterations)
-            p = poisson.level(p)
+            x0 = P.p[poisson.unknown]
             if coupled:
                 wall = coupling.WallPressure(B, self.wpairs, self.ghosts.G_p, P.rho, P.m, self.dynamic_bodies, c.normal_torque)
                 viscous = self.part_forces_from(self.reaction, self.reaction_viscous)
-                p = self.coupling.solve(poisson, p, system.b, offset, wall, viscous, c.g, c.rho0, P.surface)
+                p, report = self.coupling.solve(poisson, system.b, x0, offset, wall, viscous, c.g, c.rho0)
+            else:
+                p, report = poisson.solve(system.b, x0)
+            self.preconditioners.report(report.iterations)
+            p = poisson.level(p)
+        if coupled:  # the Schur complement's solves, reported apart from the step's solve
+            self._timer["coupling"] = self.coupling.refresh_time
+            self._timer["poisson_solve"] -= self.coupling.refresh_time
         return p, report
 
     def wall_pressure(self, p, u_wall, dt):
@@ -311,7 +316,7 @@ class Model:
     def shift(self, dt):
         """Particle shifting (fluid.shifting), its velocity change booked as an internal force."""
         P, B = self.particles, self.boundary
-        with self._phase("operators"):
+        with self._phase("shifting"):
             wall = (self.wpairs, B.w) if B else None
             dr, du = shift(self.c, P.x, P.u, P.m, P.rho, P.surface, self.pairs, wall, dt)
             if du is not None:
@@ -353,22 +358,23 @@ class Model:
         self.reaction_viscous[:] = 0.0
         for body in self.dynamic_bodies:
             body.hold(self.time)
-        with self._phase("operators"):
+        with self._phase("predictor"):
             u_star = self.predictor(dt)  # (3)
             rhs = self.poisson_rhs(u_star, dt)  # (4) right-hand side
             u_wall = self.projection_velocity(u_star) if self.boundary else None  # for (26)
         p, report = self.solve_pressure(rhs, u_wall, dt)  # (4)
-        with self._phase("operators"):
+        with self._phase("corrector"):
             self.particles.p = p
             self.particles.u = self.corrector(u_star, p, dt, u_wall)  # (5)
             self.move(dt)
-        self.forces = self.part_forces() if self.boundary else []  # (36)-(37)
-        self.advance_bodies(dt)  # (31)-(32) with this step's reactions
-        self.time += dt
-        self.step += 1
-        if self.boundary:
-            self.boundary.set_time(self.time)
-            self.check_overlap()
+        with self._phase("bodies"):
+            self.forces = self.part_forces() if self.boundary else []  # (36)-(37)
+            self.advance_bodies(dt)  # (31)-(32) with this step's reactions
+            self.time += dt
+            self.step += 1
+            if self.boundary:
+                self.boundary.set_time(self.time)
+                self.check_overlap()
         shifting = self.c.shifting > 0.0
         self.update_neighbours(walls=not shifting)
         if shifting:

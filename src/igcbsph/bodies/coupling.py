@@ -1,13 +1,15 @@
 """The bodies' accelerations solved together with the pressure: the implicit coupling of (4), (26)
 and (31)-(32) (docs/method.md, section 8)."""
 
-import numpy as np
+import time
 
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ..pressure.assembly import converged
+from ..pressure.solvers import krylov
 from ..walls import operators as wop
 from .forces import part_forces
-
-COUPLING_ITERATIONS = 20  # Newton iterations of the bodies' accelerations with kept responses
-COUPLING_TOLERANCE = 1e-4  # of the largest force on a body: the (31)-(32) residual accepted
 
 
 def set_accelerations(boundary, bodies, z=None):
@@ -21,36 +23,58 @@ def set_accelerations(boundary, bodies, z=None):
 
 class WallPressure:
     """What turns a pressure field into reactions on the bodies this step: (19)'s wall part at
-    the integration points, p_k = (G_p p)_k + q_k, summed to (36)-(37) per body."""
+    the integration points, p_k = (G_p p)_k + q_k, summed to (36)-(37) per body. Only the pairs
+    of the bodies' integration points are kept: the walls' reactions do not enter (31)-(32)."""
 
     def __init__(self, boundary, wpairs, G_p, rho, m, bodies, normal_torque):
-        self.boundary, self.wpairs, self.G_p, self.rho, self.m = boundary, wpairs, G_p, rho, m
+        self.boundary, self.rho, self.m = boundary, rho, m
         self.bodies, self.normal_torque = bodies, normal_torque
+        on = np.zeros(boundary.size, dtype=np.bool_)
+        for b in bodies:
+            on[boundary.parts[b.part].ips] = True
+        keep = on[wpairs.j]
+        owner = np.repeat(np.arange(len(rho)), np.diff(wpairs.start))
+        self.start = np.concatenate([[0], np.cumsum(np.bincount(owner[keep], minlength=len(rho)))])
+        self.j, self.x_ij, self.f = wpairs.j[keep], wpairs.x_ij[keep], wpairs.f[keep]
+        self.G_p = G_p
 
     def reactions(self, p, q):
         """(36)-(37) pressure part of (fx, fy, M) on each body for pressures p and offsets q."""
-        B, wq = self.boundary, self.wpairs
+        B = self.boundary
         p_k = self.G_p @ p + q
         reaction = np.zeros((B.size, 2))
-        wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, p_k, p, self.rho, self.m, reaction)
+        wop.pressure(self.start, self.j, self.x_ij, self.f, B.w, p_k, p, self.rho, self.m, reaction)
         forces = part_forces(B, reaction, None, {b.part for b in self.bodies}, self.normal_torque)
         return np.concatenate([forces[b.part] for b in self.bodies])
 
 
-class Coupling:
-    """The bodies' pressure responses, kept across steps, and the solve that uses them.
+def unit_offsets(boundary, bodies, rho0):
+    """The offset of (26) at every integration point per unit acceleration z_j, one row per
+    body degree of freedom (ax, ay, alpha): -d rho0 a_k . n with a_k = (1, 0), (0, 1), e_z x r_k."""
+    B = boundary
+    q = np.zeros((3 * len(bodies), B.size))
+    for n, body in enumerate(bodies):
+        part = B.parts[body.part]
+        k = part.ips
+        r = B.s[k] - (part.ref0 + part.state.c)
+        for dof, shape in enumerate((np.array([1.0, 0.0]), np.array([0.0, 1.0]), np.column_stack([-r[:, 1], r[:, 0]]))):
+            q[3 * n + dof, k] = -B.d[k] * rho0 * np.sum(shape * B.n[k], axis=1)
+    return q
 
-    The Neumann offset (26) is linear in each body's acceleration z = (ax, ay, alpha), so the
-    pressure is p0 + sum_j P_j z_j with A P_j = B Q_j, and so are the reactions on the body.
-    Equations (31)-(32) with those reactions give a small linear system for z; the fluid then
+
+class Coupling:
+    """The pressure p and the free bodies' accelerations z of one step, solved as one system.
+
+    The Neumann offset (26) is linear in z, so (4) reads A p = b0 + sum_j z_j B Q_j (Q_j the
+    offset per unit z_j), and (31)-(32) read m z = F + R(p, offset0 + sum_j z_j Q_j), with R the
+    pressure reactions on the bodies, linear in p and the offset. Both are solved together by
+    the Krylov method of [poisson], preconditioned block-triangularly: the Poisson
+    preconditioner for p, then the Schur complement S = m - R(A^-1 B Q_j, Q_j) for z. The fluid
     sees the acceleration the body gets, which removes the added-mass instability of the lagged
-    scheme. The responses P_j change slowly with the geometry: they are solved afresh every
-    `reuse` steps and whenever the free-surface particles change (a flag flipping next to a
-    body changes its added mass at once). In between, the kept responses are only the Jacobian
-    of a Newton iteration: z is corrected and the pressure solved again until (31)-(32) hold
-    with the reactions of the pressure the fluid actually gets, to COUPLING_TOLERANCE of the
-    largest force. If that takes more than COUPLING_ITERATIONS, the responses are solved afresh,
-    which makes z exact.
+    scheme. S needs one Poisson solve per degree of freedom; it changes slowly with the geometry
+    and is kept `reuse` steps (or until the iterations double), since a stale S only costs
+    iterations, never accuracy. The rows of (31)-(32) are weighted so that their residual, in
+    units of the largest force, meets the same tolerance as the Poisson rows.
     """
 
     def __init__(self, reuse):
@@ -58,98 +82,91 @@ class Coupling:
         self.reset()
 
     def reset(self):
-        self.response, self.age = [], 0  # pressure responses to unit body accelerations
-        self.surface = None  # the free-surface particles they were solved with
+        self.schur, self.columns, self.age, self.first = None, None, 0, None
+        self.z = None  # the last step's accelerations, the next solve's first guess
+        self.refresh_time = 0.0  # seconds the last solve spent on the Schur complement
 
     def state(self) -> dict:
-        data = {"age": np.array(self.age), "saved": np.array([r is not None for r in self.response], dtype=np.bool_)}
-        if self.surface is not None:
-            data["surface"] = self.surface
-        for k, r in enumerate(self.response):
-            if r is not None:
-                data[str(k)] = r
-        return data
+        if self.schur is None:
+            return {}
+        return {"schur": self.schur, "columns": self.columns, "age": np.array(self.age), "z": self.z,
+                "first": np.array(-1 if self.first is None else self.first)}
 
     def restore(self, data: dict):
-        self.response = [np.array(data[str(k)]) if saved else None for k, saved in enumerate(data["saved"])]
-        self.age = int(data["age"])
-        self.surface = np.array(data["surface"]) if "surface" in data else None
+        self.reset()
+        if data:
+            self.schur, self.columns, self.z = (np.array(data[k]) for k in ("schur", "columns", "z"))
+            self.age = int(data["age"])
+            self.first = None if int(data["first"]) < 0 else int(data["first"])
 
-    def solve(self, system, p0, b0, offset0, wall: WallPressure, viscous, g, rho0, surface):
-        """p with the bodies' accelerations z that (31)-(32) give with its reactions; the bodies
-        are left with z. p0, b0: the pressure and right-hand side with the bodies not
-        accelerating, offset0 the Neumann offset (26) then; viscous: (fx, fy, M) per part of
-        this step's viscous reactions."""
+    def solve(self, system, b0, x0, offset0, wall: WallPressure, forces, g, rho0):
+        """(p, report) with the bodies' accelerations z that (31)-(32) give with its reactions;
+        the bodies are left with z. b0, offset0: the right-hand side and the Neumann offset (26)
+        with the bodies not accelerating; x0: the first guess of p on the unknowns; forces:
+        (fx, fy, M) per part of this step's viscous reactions."""
         B, bodies = wall.boundary, wall.bodies
-        nz = 3 * len(bodies)
+        self.refresh_time = 0.0
+        columns = np.flatnonzero(np.concatenate([b.active for b in bodies]))
+        if not len(columns):
+            set_accelerations(B, bodies)
+            return system.solve(b0, x0)
         unknown = system.unknown
-        fresh = (
-            self.age >= self.reuse
-            or len(self.response) != nz
-            or any(r is not None and len(r) != len(unknown) for r in self.response)
-            or self.surface is None
-            or not np.array_equal(self.surface, surface)
+        nu, nz = int(unknown.sum()), len(columns)
+        A, solver = system.solver.matrix, system.solver
+        q = unit_offsets(B, bodies, rho0)[columns]
+        w = (system.wall @ q.T).T  # B Q_j, over all particles
+        masses = np.concatenate([(b.mass, b.mass, b.props.inertia) for b in bodies])[columns]
+        weight = np.concatenate([(b.mass * g[0], b.mass * g[1], 0.0) for b in bodies])
+        force = (np.concatenate([forces[b.part] for b in bodies]) + weight)[columns]
+        force = force + wall.reactions(system.complete(np.zeros(nu), b0), offset0)[columns]
+
+        def bodies_rows(p_u, z):  # m z - R(p, sum z_j Q_j), p from p_u with sum z_j B Q_j
+            p = system.complete(p_u, z @ w)
+            return masses * z - wall.reactions(p, z @ q)[columns]
+
+        stale = (
+            self.schur is None
+            or not np.array_equal(self.columns, columns)
+            or self.age >= self.reuse
         )
-        if fresh:
-            self.response, self.age = [None] * nz, 0
-            self.surface = surface.copy()
+        t0 = time.perf_counter()
+        if stale:
+            self.schur = np.empty((nz, nz))
+            for col in range(nz):
+                response, report = solver.solve(w[col][unknown], None)  # A P_j = B Q_j
+                converged(report)
+                self.schur[:, col] = bodies_rows(response, np.eye(nz)[col])
+            self.columns, self.age, self.first = columns, 0, None
+        self.refresh_time = time.perf_counter() - t0
         self.age += 1
-        base = wall.reactions(p0, offset0)
-        M = np.zeros((nz, nz))
-        rhs = np.zeros(nz)
-        offsets = []
-        for n, body in enumerate(bodies):
-            part = B.parts[body.part]
-            k = part.ips
-            r = B.s[k] - (part.ref0 + part.state.c)
-            shapes = (np.array([1.0, 0.0]), np.array([0.0, 1.0]), np.column_stack([-r[:, 1], r[:, 0]]))
-            for dof in range(3):
-                col = 3 * n + dof
-                q = np.zeros(B.size)
-                if not body.active[dof]:
-                    offsets.append(None)
-                    continue
-                q[k] = -B.d[k] * rho0 * np.sum(shapes[dof] * B.n[k], axis=1)
-                offsets.append(q)
-                if self.response[col] is None:
-                    self.response[col], _ = system.solve(system.wall @ q, None)
-                M[:, col] = -wall.reactions(self.response[col], q)
-        for n, body in enumerate(bodies):
-            mass = (body.mass, body.mass, body.props.inertia)
-            for dof in range(3):
-                row = 3 * n + dof
-                if not body.active[dof]:
-                    M[row, :] = 0.0
-                    M[row, row] = 1.0
-                    continue
-                M[row, row] += mass[dof]
-                grav = body.mass * g[dof] if dof < 2 else 0.0
-                rhs[row] = viscous[body.part][dof] + base[row] + grav
-        z = np.linalg.solve(M, rhs)
-        p = p0.copy()
-        for col, q in enumerate(offsets):
-            if q is not None:
-                p += z[col] * self.response[col]
-        if not fresh:
-            masses = np.concatenate([(b.mass, b.mass, b.props.inertia) for b in bodies])
-            active = np.concatenate([b.active for b in bodies])
-            scale = max(float(np.abs(rhs).max()), float(np.abs(masses[:2] * np.linalg.norm(g)).max()), 1e-300)
-            for _ in range(COUPLING_ITERATIONS):
-                b = b0.copy()
-                offset = offset0.copy()
-                for col, q in enumerate(offsets):
-                    if q is not None:
-                        b += z[col] * (system.wall @ q)
-                        offset += z[col] * q
-                p, _ = system.solve(b, p[unknown])
-                residual = np.where(active, masses * z - (rhs - base + wall.reactions(p, offset)), 0.0)
-                if np.abs(residual).max() <= COUPLING_TOLERANCE * scale:
-                    break
-                z = z - np.linalg.solve(M, residual)
-            else:
-                # the kept responses no longer describe the added mass well enough: solve them
-                # afresh, which makes the system for z exact
-                self.age = self.reuse
-                return self.solve(system, p0, b0, offset0, wall, viscous, g, rho0, surface)
-        set_accelerations(B, bodies, z)
-        return p
+        S = self.schur
+        scale = max(float(np.abs(force).max()), float(np.abs(masses[:2] * np.linalg.norm(g)).max()), 1e-300)
+        norm_b = np.linalg.norm(b0[unknown])
+        s = (norm_b if norm_b > 0.0 else 1.0) / scale  # the weight of the bodies' rows
+
+        def matvec(y):
+            p_u, z = y[:nu], y[nu:]
+            return np.concatenate([A @ p_u - (z @ w)[unknown], s * bodies_rows(p_u, z)])
+
+        def precondition(r):
+            y_p = solver.apply(r[:nu])
+            coupling_part = bodies_rows(y_p, np.zeros(nz))
+            return np.concatenate([y_p, np.linalg.solve(S, r[nu:] / s - coupling_part)])
+
+        n = nu + nz
+        operator = spla.LinearOperator((n, n), matvec=matvec, dtype=float)
+        precond = spla.LinearOperator((n, n), matvec=precondition, dtype=float)
+        z0 = self.z if self.z is not None and len(self.z) == nz else np.zeros(nz)
+        y, report = krylov(operator, np.concatenate([b0[unknown], s * force]), np.concatenate([x0, z0]), precond,
+                           system.solver.settings)
+        converged(report)
+        if self.first is None:
+            self.first = max(report.iterations, 1)
+        elif report.iterations > 2 * self.first + 2:
+            self.age = self.reuse  # S no longer describes the added mass well: solved afresh next step
+        p_u, z = y[:nu], y[nu:]
+        self.z = z.copy()
+        z_all = np.zeros(3 * len(bodies))
+        z_all[columns] = z
+        set_accelerations(B, bodies, z_all)
+        return system.complete(p_u, b0 + z @ w), report

@@ -125,9 +125,17 @@ def assemble(c, P, pairs, unknown, rhs, mirror, wpairs=None, area=None, G_p=None
     return Assembled(A, b, unknown, pinned, wall, row)
 
 
+def converged(report):
+    """A solve that did not reach its tolerance stops the run."""
+    if not report.converged:
+        raise RunFailure(
+            f"pressure Poisson solve did not converge (residual {report.residual:.2e} after {report.iterations} iterations)"
+        )
+
+
 class PoissonSystem:
     """(4) with its solver prepared once per step, for the step's right-hand side and, with
-    bodies, for their pressure responses."""
+    bodies, for the coupled solve (bodies.coupling)."""
 
     def __init__(self, assembled: Assembled, preconditioners: PreconditionerCache):
         self.unknown, self.pinned, self.wall = assembled.unknown, assembled.pinned, assembled.wall
@@ -147,20 +155,22 @@ class PoissonSystem:
         chosen so that particle 0's row holds too: A (p - lambda p_1) = b - lambda 1, where p_1
         is the response to a unit source on every row.
         """
+        p_new, report = self.solver.solve(b[self.unknown], x0)
+        converged(report)
+        return self.complete(p_new, b), report
+
+    def complete(self, p_unknown, b):
+        """p over all particles from its unknown part, for right-hand side b: the known
+        pressures 0 and, in a closed fluid, the uniform source lambda taken out (solve())."""
         unknown = self.unknown
-        p_new, report = self.solver.solve(b[unknown], x0)
-        if not report.converged:
-            raise RunFailure(
-                f"pressure Poisson solve did not converge (residual {report.residual:.2e} after {report.iterations} iterations)"
-            )
         p = np.zeros(len(unknown))
-        p[unknown] = p_new
+        p[unknown] = p_unknown
         if self.closure is not None:
             row, one = self.closure
             pin = np.flatnonzero(~unknown)[0]
             lam = ((row @ p)[0] - b[pin]) / ((row @ one)[0] - 1.0)
             p -= lam * one
-        return p, report
+        return p
 
     def level(self, p):
         """The level of a pinned (closed or periodic) fluid is free: put it at p >= 0, since

@@ -15,7 +15,7 @@ class SolverSettings:
     preconditioner: str = "auto"  # 'auto', 'amg', 'sa-amg', 'ilu', 'jacobi' or 'none'
     tolerance: float = 1.0e-8  # relative residual at which a solve stops
     max_iterations: int = 500
-    preconditioner_reuse: int = 10  # steps a preconditioner (and the bodies' responses) is kept
+    preconditioner_reuse: int = 10  # steps a preconditioner (and the coupling's Schur complement) is kept
 
 
 @dataclass
@@ -54,22 +54,35 @@ class Solver:
             x = self.lu.solve(rhs)
             res = np.linalg.norm(rhs - matrix @ x) / norm_b
             return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(settings.tolerance, 1e-10)))
-        count = [0]
+        return krylov(matrix, rhs, x0, self.precond, settings)
 
-        def callback(_):
-            count[0] += 1
+    def apply(self, r):
+        """The preconditioner (or the factorization) applied to r: an approximate solve."""
+        if self.lu is not None:
+            return self.lu.solve(r)
+        return r.copy() if self.precond is None else self.precond @ r
 
-        method = spla.bicgstab if settings.solver == "bicgstab" else spla.gmres
-        kwargs = {"restart": 50, "callback_type": "pr_norm"} if settings.solver == "gmres" else {}
-        x, info = method(
-            matrix, rhs, x0=x0, rtol=settings.tolerance, atol=0.0, maxiter=settings.max_iterations, M=self.precond,
-            callback=callback, **kwargs
-        )
-        res = np.linalg.norm(rhs - matrix @ x) / norm_b
-        ok = info == 0 and bool(np.isfinite(res))
-        # scipy's bicgstab returns from a half step without calling back: that is still an iteration
-        started = x0 is None or np.linalg.norm(rhs - matrix @ x0) > settings.tolerance * norm_b
-        return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
+
+def krylov(operator, rhs, x0, precond, settings) -> tuple[np.ndarray, PoissonSolve]:
+    """operator x = rhs by settings' Krylov method ('direct' takes BiCGSTAB: precond is then the
+    factorization) to settings.tolerance of |rhs|; operator: a matrix or a LinearOperator."""
+    norm_b = np.linalg.norm(rhs)
+    count = [0]
+
+    def callback(_):
+        count[0] += 1
+
+    method = spla.gmres if settings.solver == "gmres" else spla.bicgstab
+    kwargs = {"restart": 50, "callback_type": "pr_norm"} if settings.solver == "gmres" else {}
+    x, info = method(
+        operator, rhs, x0=x0, rtol=settings.tolerance, atol=0.0, maxiter=settings.max_iterations, M=precond,
+        callback=callback, **kwargs
+    )
+    res = np.linalg.norm(rhs - operator @ x) / norm_b
+    ok = info == 0 and bool(np.isfinite(res))
+    # scipy's bicgstab returns from a half step without calling back: that is still an iteration
+    started = x0 is None or np.linalg.norm(rhs - operator @ x0) > settings.tolerance * norm_b
+    return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
 
 
 class PreconditionerCache:

@@ -5,7 +5,7 @@ velocities, pressures and masses, every wall's and body's rigid state, the step 
 Everything else (neighbour lists, densities, ghost weights) is recomputed from the positions,
 as the end of every step does. What is reused across steps is saved too: the matrix the
 preconditioner was last built from (the hierarchy is rebuilt from it, deterministically) and
-the bodies' pressure responses, so a resumed run takes the same steps as one that went on.
+the coupling's Schur complement, so a resumed run takes the same steps as one that went on.
 """
 
 import json
@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import CaseError
 
-VERSION = 2  # 2: one rigid state per body (the part's), the bodies' responses as response_*
+VERSION = 3  # 2: one rigid state per body (the part's); 3: the coupling's Schur complement as coupling_*
 NAME = "checkpoint.npz"
 # keys a resumed run may change: how far it goes and what it writes
 RESUMABLE_CHANGES = ("time.end", "output.every", "output.checkpoint")

@@ -154,6 +154,7 @@ class Simulation:
                 writers.particles_only(self.last_good, self.last_good_t)
             self._finish("failed", failure, steps=k - 1)
             raise RunFailure(failure) from None
+        t_out = time.perf_counter()
         writers.rows(model)
         self.last_good, self.last_good_t = copy.deepcopy(model.particles), model.time
         if k % max(int(round(cfg.output.every / dt)), 1) == 0 or k == self.n_steps:
@@ -163,6 +164,9 @@ class Simulation:
         if self.checkpointed:
             self.stats.wall_time = self.wall_before + time.perf_counter() - self.t_start
             self._checkpoint(writers)
+        output = time.perf_counter() - t_out
+        report.phases["output"] = output
+        self.stats.phases["output"] = self.stats.phases.get("output", 0.0) + output
         self.progress.update(k, model.time, report.poisson.iterations)
         if k >= self.n_steps:
             self._finish("completed")
