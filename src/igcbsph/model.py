@@ -10,7 +10,7 @@ from .bodies.forces import part_forces, untaken_torque
 from .errors import RunFailure
 from .fluid import operators as op
 from .fluid.kernels import w
-from .fluid.neighbours import Box, find_pairs
+from .fluid.neighbours import Box, PairBuffers, find_pairs
 from .fluid.particles import Particles
 from .fluid.shifting import shift
 from .pressure import assembly
@@ -92,6 +92,7 @@ class Model:
         self._timer = {}
         self.coupling = coupling.Coupling(solver.preconditioner_reuse)
         self.static_pairs = {}  # pairs among integration points and fit centres, kept while no part moves
+        self.pair_buffers = {kind: PairBuffers() for kind in ("fluid", "wall", "ghost")}  # the step's pairs, reused
         self.reset_caches()
         K = self.boundary.size if self.boundary else 0
         self.reaction = np.zeros((K, 2))
@@ -149,9 +150,10 @@ class Model:
         interpolation too (which shifting, run in between, does not read)."""
         P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
-            self.pairs = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True)
+            buffers = self.pair_buffers
+            self.pairs = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True, buffers=buffers["fluid"])
             if B:
-                self.wpairs = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box)
+                self.wpairs = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box, buffers=buffers["wall"])
         with self._phase("density"):
             q = self.pairs
             P.rho = op.density(q.start, q.j, q.w, P.m, c.w0)
@@ -171,7 +173,7 @@ class Model:
         """The ghosts' pairs and rows (23)-(24), the wall fit and the dry points (walls.conditions)."""
         P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
-            self.gpairs = find_pairs(B.xg, P.x, c.r_e, c.h, c.kernel, c.box)
+            self.gpairs = find_pairs(B.xg, P.x, c.r_e, c.h, c.kernel, c.box, buffers=self.pair_buffers["ghost"])
             # ghosts to integration points: fixed while no part moves
             self.gwpairs = self.static_pairs.get("ghost_wall")
             if self.gwpairs is None:

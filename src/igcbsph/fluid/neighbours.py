@@ -178,11 +178,31 @@ def _search(xq, xs, r_e, h, kind, length, periodic, exclude_self, grid, fill, st
     return counts
 
 
+class PairBuffers:
+    """Arrays a search writes its pairs into, kept from one search to the next of the same kind:
+    the pair arrays are the largest of a step, and fresh ones cost their page faults again every
+    time. A search into these buffers overwrites the pairs the last one returned."""
+
+    HEADROOM = 1.25  # capacity over the pairs found, when the buffers must grow
+
+    def __init__(self):
+        self.capacity = -1
+
+    def take(self, n):
+        if n > self.capacity:
+            self.capacity = int(self.HEADROOM * n) + 1
+            c = self.capacity
+            self.j, self.x_ij, self.r, self.w, self.f = (np.empty(c, dtype=np.int64), np.empty((c, 2)), np.empty(c),
+                                                         np.empty(c), np.empty(c))
+        return self.j[:n], self.x_ij[:n], self.r[:n], self.w[:n], self.f[:n]
+
+
 FAR = 1e9  # in r_e: a point this far from the domain is a diverged run, not a position
 
 
-def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False) -> Pairs:
-    """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point."""
+def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, buffers: PairBuffers | None = None) -> Pairs:
+    """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point; written into
+    buffers when given (the pairs of their last search are then overwritten)."""
     xq = np.ascontiguousarray(x_query, dtype=np.float64)
     xs = np.ascontiguousarray(x_source, dtype=np.float64)
     for name, x in (("query", xq), ("source", xs)):
@@ -204,8 +224,9 @@ def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False) ->
     counts = _search(*args, False, start, empty_i, np.empty((0, 2)), empty_f, empty_f, empty_f)
     np.cumsum(counts, out=start[1:])
     n = int(start[-1])
-    j = np.empty(n, dtype=np.int64)
-    x_ij = np.empty((n, 2))
-    r, ww, f = np.empty(n), np.empty(n), np.empty(n)
+    if buffers is None:
+        j, x_ij, r, ww, f = np.empty(n, dtype=np.int64), np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)
+    else:
+        j, x_ij, r, ww, f = buffers.take(n)
     _search(*args, True, start, j, x_ij, r, ww, f)
     return Pairs(start, j, x_ij, r, ww, f)
