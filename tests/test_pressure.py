@@ -199,3 +199,38 @@ def test_auto_preconditioner_is_ilu_for_small_systems_and_amg_for_large():
         assert np.array_equal(auto, pressure.preconditioner(A, same) @ v), n
         other = "amg" if same == "ilu" else "ilu"
         assert not np.array_equal(auto, pressure.preconditioner(A, other) @ v), n
+
+
+@pytest.mark.parametrize("mirror", [True, False])
+def test_assembled_matrix_is_its_sparse_algebra_twin(mirror):
+    """The one-sweep assembly of (4) against the same matrix written as sparse algebra: the
+    fluid part plus diag(B 1) - B G_p over the unknowns, plus the mirror's diagonal. The paper's
+    case at l0 = 0.02 after 30 steps (the cylinder entering the water, so the ghosts' rows reach
+    the surface and the bodies' points), both surface conditions. Measured: equal to 7.6e-16 of
+    the largest entry, with the same pattern; bound 1e-13."""
+    from helpers import example_model
+
+    cfg, model = example_model("cylinder_drop.toml", "fluid.spacing=0.02", "time.dt=0.001",
+                               f"isph.surface_pressure={'mirror' if mirror else 'zero'}")
+    model.dynamic_bodies[0].v[1] = -1.0
+    for _ in range(30):
+        model.advance(cfg.time.dt)
+    P, c, B, q, wq = model.particles, model.c, model.boundary, model.pairs, model.wpairs
+    unknown = ~model.sparse if mirror else ~P.surface
+    assert 0 < P.surface.sum() < P.n
+    G_p = model.ghosts.G_p
+    offset = np.zeros(B.size)
+    system = assembly.assemble(c, P, q, unknown, np.zeros(P.n), mirror, wq, B.w, G_p, offset)
+
+    fluid, _ = assembly.fluid_matrix(q, P.m, unknown)
+    Bik = sp.csr_matrix((-2.0 * P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))] * B.w[wq.j] * wq.f, wq.j, wq.start),
+                        shape=(P.n, B.size))
+    W = sp.diags(np.asarray(Bik.sum(axis=1)).ravel()) - Bik @ G_p
+    twin = fluid + W.tocsr()[unknown][:, unknown]
+    if mirror:
+        weight = op.coefficient_sum(q.start, q.j, q.f, P.m) + c.rho0 * op.coefficient_sum(wq.start, wq.j, wq.f, B.w)
+        near = op.any_neighbour(q.start, q.j, P.surface)
+        twin = twin + sp.diags(np.where(near, 4.0 * np.maximum(c.lattice_f_sum - weight, 0.0), 0.0)[unknown])
+    difference = abs(system.A - twin).max()
+    assert difference <= 1e-13 * abs(twin).max(), difference / abs(twin).max()
+    assert system.A.nnz == twin.tocsr().nnz

@@ -13,57 +13,121 @@ from .solvers import PreconditionerCache, Solver
 
 
 @numba.njit(cache=True)
-def _fluid_matrix(start, j, f, m, unknown):
-    """CSR of -rho_i lap p_i from (10), restricted to the unknown particles (row order kept).
+def _row(i, start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_val, extra, mark, cols, vals, o):
+    """Row i of (4), -rho_i lap p_i with the walls' part (20), written from cols[o], vals[o]; its length.
 
-    The rows are scaled by rho_i so the fluid part is symmetric: -2 sum_j m_j f_ij (p_i - p_j),
-    with f_ij < 0, a positive diagonal and negative off-diagonals. Known pressures (p = 0 at the
-    free surface) drop out of the columns.
+    The fluid part (10), scaled by rho_i so that it is symmetric, is -2 sum_j m_j f_ij (p_i - p_j):
+    the diagonal first, then the unknown neighbours in pair order. The walls' part is
+    sum_k B_ik (p_i - p_k), B_ik = -2 rho_i w_k f_ik, with p_k = sum_g G_kg p_g + offset (26):
+    B_ik on the diagonal and -B_ik G_kg in column g, merged where g is already in the row.
+    Known pressures (p = 0) drop out of the columns; extra: a diagonal term (the surface
+    mirror). mark (-1 over all particles) is left as it was found.
     """
-    n = len(start) - 1
-    local = -np.ones(n, dtype=np.int64)
+    walls = wstart[i + 1] > wstart[i]
+    n = 1
+    cols[o] = local[i]
+    d = extra[i]
+    for p in range(start[i], start[i + 1]):
+        a = -2.0 * m[j[p]] * f[p]
+        d += a
+        jj = j[p]
+        if unknown[jj]:
+            cols[o + n] = local[jj]
+            vals[o + n] = -a
+            if walls:
+                mark[jj] = n
+            n += 1
+    if walls:
+        mark[i] = 0
+        vals[o] = d
+        for p in range(wstart[i], wstart[i + 1]):
+            kk = wk[p]
+            vals[o] += wcoef[p]
+            for q in range(g_ptr[kk], g_ptr[kk + 1]):
+                g = g_col[q]
+                if not unknown[g]:
+                    continue
+                if mark[g] < 0:
+                    mark[g] = n
+                    cols[o + n] = local[g]
+                    vals[o + n] = 0.0
+                    n += 1
+                vals[o + mark[g]] -= wcoef[p] * g_val[q]
+        mark[i] = -1
+        for p in range(start[i], start[i + 1]):
+            mark[j[p]] = -1
+        for p in range(wstart[i], wstart[i + 1]):
+            for q in range(g_ptr[wk[p]], g_ptr[wk[p] + 1]):
+                mark[g_col[q]] = -1
+    else:
+        vals[o] = d
+    return n
+
+
+@numba.njit(cache=True, parallel=True)
+def _poisson_matrix(start, j, f, m, unknown, wstart, wk, wcoef, g_ptr, g_col, g_val, extra, chunks):
+    """CSR of (4) over the unknown particles (row order kept) by _row, in two sweeps (count,
+    fill) over at most `chunks` chunks of rows; every row is built alone, so the matrix does not
+    depend on the thread count."""
+    n_all = len(start) - 1
+    local = -np.ones(n_all, dtype=np.int64)
+    rows = np.empty(n_all, dtype=np.int64)
     nu = 0
-    for i in range(n):
+    longest = 1
+    for i in range(n_all):
         if unknown[i]:
             local[i] = nu
+            rows[nu] = i
             nu += 1
-    indptr = np.zeros(nu + 1, dtype=np.int64)
-    for i in range(n):
-        if unknown[i]:
-            c = 1
-            for p in range(start[i], start[i + 1]):
-                if unknown[j[p]]:
-                    c += 1
-            indptr[local[i] + 1] = c
+            length = 1 + start[i + 1] - start[i]
+            for p in range(wstart[i], wstart[i + 1]):
+                length += g_ptr[wk[p] + 1] - g_ptr[wk[p]]
+            longest = max(longest, length)
+    nchunk = max(1, min(nu, chunks))
+    counts = np.zeros(nu + 1, dtype=np.int64)
+    for c in numba.prange(nchunk):
+        mark = -np.ones(n_all, dtype=np.int64)
+        cols = np.empty(longest, dtype=np.int64)
+        vals = np.empty(longest)
+        for r in range(c * nu // nchunk, (c + 1) * nu // nchunk):
+            counts[r + 1] = _row(rows[r], start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_val, extra,
+                                 mark, cols, vals, 0)
     for r in range(nu):
-        indptr[r + 1] += indptr[r]
-    indices = np.empty(indptr[-1], dtype=np.int64)
-    data = np.empty(indptr[-1])
-    for i in range(n):
-        if not unknown[i]:
-            continue
-        r = local[i]
-        q = indptr[r]
-        diag = q
-        indices[diag] = r
-        q += 1
-        d = 0.0
-        for p in range(start[i], start[i + 1]):
-            a = -2.0 * m[j[p]] * f[p]
-            d += a
-            if unknown[j[p]]:
-                indices[q] = local[j[p]]
-                data[q] = -a
-                q += 1
-        data[diag] = d
-    return indptr, indices, data, local
+        counts[r + 1] += counts[r]
+    indices = np.empty(counts[nu], dtype=np.int64)
+    data = np.empty(counts[nu])
+    for c in numba.prange(nchunk):
+        mark = -np.ones(n_all, dtype=np.int64)
+        for r in range(c * nu // nchunk, (c + 1) * nu // nchunk):
+            _row(rows[r], start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_val, extra, mark, indices,
+                 data, counts[r])
+    return counts, indices, data, local
+
+
+NO_WALL = (np.empty(0, dtype=np.int64), np.empty(0), np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int64), np.empty(0))
+
+
+def poisson_matrix(pairs, m, unknown, extra=None, wpairs=None, wcoef=None, G_p=None):
+    """(4)'s matrix over the unknown particles (_row) and their local index: the fluid part, with
+    the walls' part where wpairs (their coefficients B_ik in wcoef, the pressure rows G_p) are
+    given, and a diagonal extra (the surface mirror)."""
+    n = len(unknown)
+    extra = np.zeros(n) if extra is None else extra
+    if wpairs is None:
+        wstart = np.zeros(n + 1, dtype=np.int64)
+        wk, wcoef, g_ptr, g_col, g_val = NO_WALL
+    else:
+        wstart, wk = wpairs.start, wpairs.j
+        g_ptr, g_col, g_val = G_p.indptr, G_p.indices, G_p.data
+    indptr, indices, data, local = _poisson_matrix(pairs.start, pairs.j, pairs.f, m, unknown, wstart, wk, wcoef,
+                                                   g_ptr, g_col, g_val, extra, 8 * numba.get_num_threads())
+    nu = len(indptr) - 1
+    return sp.csr_matrix((data, indices, indptr), shape=(nu, nu)), local
 
 
 def fluid_matrix(pairs, m, unknown):
-    """The fluid part of the Poisson matrix over the unknown particles, and their local index."""
-    indptr, indices, data, local = _fluid_matrix(pairs.start, pairs.j, pairs.f, m, unknown)
-    nu = len(indptr) - 1
-    return sp.csr_matrix((data, indices, indptr), shape=(nu, nu)), local
+    """The fluid part (10) of the Poisson matrix over the unknown particles, and their local index."""
+    return poisson_matrix(pairs, m, unknown)
 
 
 @dataclass
@@ -97,23 +161,22 @@ def assemble(c, P, pairs, unknown, rhs, mirror, wpairs=None, area=None, G_p=None
     q = pairs
     pinned = not P.surface.any()
     # closed fluid: all rows are assembled, the pinned particle's row closes the level below
-    A, _ = fluid_matrix(q, P.m, unknown)
     b = -(P.rho * rhs)
     weight = op.coefficient_sum(q.start, q.j, q.f, P.m)
-    wall = None
+    wall = wcoef = None
     if wpairs is not None:
         wq = wpairs
         rho_i = P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))]
-        wall = sp.csr_matrix((-2.0 * rho_i * area[wq.j] * wq.f, wq.j, wq.start), shape=(P.n, len(area)))
-        W = sp.diags(np.asarray(wall.sum(axis=1)).ravel()) - wall @ G_p
-        A = A + W.tocsr()[unknown][:, unknown] if not pinned else A + W
+        wcoef = -2.0 * rho_i * area[wq.j] * wq.f
+        wall = sp.csr_matrix((wcoef, wq.j, wq.start), shape=(P.n, len(area)))
         b += wall @ offset
         weight += c.rho0 * op.coefficient_sum(wq.start, wq.j, wq.f, area)  # the same sum, areas for masses
+    extra = None
     if mirror:
         near = op.any_neighbour(q.start, q.j, P.surface)
         missing = np.maximum(c.lattice_f_sum - weight, 0.0)
-        A = A + sp.diags(np.where(near, 4.0 * missing, 0.0)[unknown])
-    A = A.tocsr()
+        extra = np.where(near, 4.0 * missing, 0.0)
+    A, _ = poisson_matrix(q, P.m, unknown, extra, wpairs, wcoef, G_p)
     row = None
     unknown = unknown.copy()
     if pinned:
