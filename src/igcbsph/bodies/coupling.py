@@ -69,12 +69,12 @@ class Coupling:
     offset per unit z_j), and (31)-(32) read m z = F + R(p, offset0 + sum_j z_j Q_j), with R the
     pressure reactions on the bodies, linear in p and the offset. Both are solved together by
     the Krylov method of [poisson], preconditioned block-triangularly: the Poisson
-    preconditioner for p, then the Schur complement S = m - R(A^-1 B Q_j, Q_j) for z. The fluid
-    sees the acceleration the body gets, which removes the added-mass instability of the lagged
-    scheme. S needs one Poisson solve per degree of freedom; it changes slowly with the geometry
-    and is kept `reuse` steps (or until the iterations double), since a stale S only costs
-    iterations, never accuracy. The rows of (31)-(32) are weighted so that their residual, in
-    units of the largest force, meets the same tolerance as the Poisson rows.
+    preconditioner M for p, then the Schur complement S = m - R(M B Q_j, Q_j) for z (with the
+    direct solver M is A^-1 and S exact). The fluid sees the acceleration the body gets, which
+    removes the added-mass instability of the lagged scheme. S changes slowly with the geometry
+    and is kept `reuse` steps (or until the iterations double), since a stale or approximate S
+    only costs iterations, never accuracy. The rows of (31)-(32) are weighted so that their
+    residual, in units of the largest force, meets the same tolerance as the Poisson rows.
     """
 
     def __init__(self, reuse):
@@ -84,7 +84,7 @@ class Coupling:
     def reset(self):
         self.schur, self.columns, self.age, self.first = None, None, 0, None
         self.z = None  # the last step's accelerations, the next solve's first guess
-        self.refresh_time = 0.0  # seconds the last solve spent on the Schur complement
+        self.refresh_time = 0.0  # seconds the last solve spent building the Schur complement
 
     def state(self) -> dict:
         if self.schur is None:
@@ -133,8 +133,7 @@ class Coupling:
         if stale:
             self.schur = np.empty((nz, nz))
             for col in range(nz):
-                response, report = solver.solve(w[col][unknown], None)  # A P_j = B Q_j
-                converged(report)
+                response = solver.apply(w[col][unknown])  # A P_j = B Q_j, by the preconditioner
                 self.schur[:, col] = bodies_rows(response, np.eye(nz)[col])
             self.columns, self.age, self.first = columns, 0, None
         self.refresh_time = time.perf_counter() - t0
