@@ -145,6 +145,24 @@ class PreconditionerCache:
 
 
 AUTO_ILU_BELOW = 4000  # unknowns: under this, ILU preconditions a step's solve faster than AMG
+# an AMG hierarchy is built from the matrix less its entries under this fraction of their row's
+# diagonal (the kernel's tail at the edge of its support), lumped onto the diagonal so that row
+# sums are kept; the Krylov method still solves the whole matrix (docs/method.md, 6.3)
+AMG_DROP = 0.005
+
+
+def sparsified(matrix, drop=AMG_DROP):
+    """matrix without its off-diagonal entries under drop |a_ii|, each row's dropped sum added to
+    its diagonal."""
+    A = matrix.tocsr()
+    n = A.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(A.indptr))
+    small = (A.indices != rows) & (np.abs(A.data) < drop * np.abs(A.diagonal())[rows])
+    lumped = np.bincount(rows[small], weights=A.data[small], minlength=n)
+    keep = ~small
+    kept = sp.csr_matrix((A.data[keep], A.indices[keep], np.concatenate([[0], np.cumsum(np.bincount(rows[keep], minlength=n))])),
+                         shape=A.shape)
+    return (kept + sp.diags(lumped.astype(float))).tocsr()
 
 
 def preconditioner(matrix, kind):
@@ -163,8 +181,9 @@ def preconditioner(matrix, kind):
             kind = "amg"
     import pyamg
 
+    coarse = sparsified(matrix)
     if kind == "sa-amg":
-        ml = pyamg.smoothed_aggregation_solver(matrix, symmetry="nonsymmetric", max_coarse=500, coarse_solver="splu")
+        ml = pyamg.smoothed_aggregation_solver(coarse, symmetry="nonsymmetric", max_coarse=500, coarse_solver="splu")
     else:  # classical Ruge-Stueben AMG: the cheaper set-up and fewer iterations here (benchmarks/)
-        ml = pyamg.ruge_stuben_solver(matrix, max_coarse=500, coarse_solver="splu")
+        ml = pyamg.ruge_stuben_solver(coarse, max_coarse=500, coarse_solver="splu")
     return ml.aspreconditioner(cycle="V")
