@@ -9,6 +9,7 @@ from igcbsph.walls.surface import (
     closest_points,
     closest_points_brute,
     ghost_points,
+    inside,
     segments,
 )
 
@@ -150,3 +151,29 @@ def test_a_point_equally_close_to_two_faces_looks_between_them_whatever_their_or
     # midway between two opposite faces the directions cancel: one face is taken, at its distance
     s, n, dw = closest_points(x, seg, fast)
     assert np.allclose(dw, 0.03, atol=1e-14) and np.allclose(np.abs(n[:, 0]), 1, atol=1e-14)
+
+
+def inside_numpy(x, seg):
+    """The even-odd ray rule over every segment, in numpy: the twin of the banded search."""
+    (ax, ay), (bx, by) = seg[:, 0].T, seg[:, 1].T
+    px, py = x[:, :1], x[:, 1:]
+    crosses = (ay > py) != (by > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = ax + (py - ay) * (bx - ax) / (by - ay)
+    return (np.sum(crosses & (xc > px), axis=1) % 2).astype(bool)
+
+
+@pytest.mark.parametrize("mesh", [tank((0.0, 0.0), (0.8, 0.8), 0.04, 0.02, closed_top=True), disk((0.4, 0.55), 0.05, 0.01),
+                                  box((0.1, 0.2), (0.3, 0.05), 0.01)])
+def test_inside_matches_the_ray_rule_over_every_segment(mesh):
+    """Points inside a mesh by the banded search against the same rule over all segments: random
+    points over and around the mesh, and points on the segments' end heights (the bands' edges)."""
+    seg = segments(mesh)
+    rng = np.random.default_rng(3)
+    lo, hi = seg.reshape(-1, 2).min(axis=0), seg.reshape(-1, 2).max(axis=0)
+    x = lo - 0.1 + (hi - lo + 0.2) * rng.random((4000, 2))
+    ends = seg.reshape(-1, 2)
+    x = np.vstack([x, np.column_stack([lo[0] + (hi[0] - lo[0]) * rng.random(len(ends)), ends[:, 1]])])
+    found = inside(x, seg)
+    np.testing.assert_array_equal(found, inside_numpy(x, seg))
+    assert 0 < found.sum() < len(x)

@@ -233,18 +233,58 @@ def closest_points(x, seg, search_radius=0.0):
     return _closest_binned(x, seg, lo[0], lo[1], h, nbx, nby, start, items)
 
 
-@numba.njit(cache=True, parallel=True)
 def inside(x, seg):
     """True for points inside the region bounded by the closed segments (even-odd ray rule).
 
     The boundary of a mesh is a set of closed loops (a tank has two), so a point inside the
-    cells crosses an odd number of segments on its way to x = +infinity.
+    cells crosses an odd number of segments on its way to x = +infinity. Only segments whose y
+    range holds the point's y can cross its ray: the segments are listed by bands of y, and a
+    point tests those of its band.
     """
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    seg = np.ascontiguousarray(seg, dtype=np.float64)
+    if len(seg) == 0 or len(x) == 0:
+        return np.zeros(len(x), dtype=np.bool_)
+    y = seg[:, :, 1]
+    lo, hi = float(y.min()), float(y.max())
+    bands = max(1, min(len(seg), 4096))
+    height = max(hi - lo, 1e-300) / bands
+    start, items = _band_segments(y, lo, height, bands)
+    return _inside_banded(x, seg, lo, height, bands, start, items)
+
+
+@numba.njit(cache=True)
+def _band_segments(y, lo, height, bands):
+    """Segments listed by the bands of y they span (CSR: start per band, items)."""
+    counts = np.zeros(bands + 1, dtype=np.int64)
+    for k in range(len(y)):
+        b0 = min(int((min(y[k, 0], y[k, 1]) - lo) / height), bands - 1)
+        b1 = min(int((max(y[k, 0], y[k, 1]) - lo) / height), bands - 1)
+        for b in range(b0, b1 + 1):
+            counts[b + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    items = np.empty(start[-1], dtype=np.int64)
+    for k in range(len(y)):
+        b0 = min(int((min(y[k, 0], y[k, 1]) - lo) / height), bands - 1)
+        b1 = min(int((max(y[k, 0], y[k, 1]) - lo) / height), bands - 1)
+        for b in range(b0, b1 + 1):
+            items[fill[b]] = k
+            fill[b] += 1
+    return start, items
+
+
+@numba.njit(cache=True, parallel=True)
+def _inside_banded(x, seg, lo, height, bands, start, items):
     out = np.zeros(len(x), dtype=np.bool_)
     for i in numba.prange(len(x)):
         px, py = x[i, 0], x[i, 1]
+        if not (py >= lo and py <= lo + bands * height):
+            continue  # no segment reaches this y
+        b = min(int((py - lo) / height), bands - 1)
         c = False
-        for k in range(len(seg)):
+        for q in range(start[b], start[b + 1]):
+            k = items[q]
             ax, ay = seg[k, 0, 0], seg[k, 0, 1]
             bx, by = seg[k, 1, 0], seg[k, 1, 1]
             if (ay > py) != (by > py):
