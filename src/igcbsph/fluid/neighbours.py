@@ -33,15 +33,19 @@ class Pairs:
     """Neighbours of query points i among source points j, in CSR order, with the kernel cached.
 
     Pair p belongs to query i for start[i] <= p < start[i+1]; x_ij = x_i - x_j (nearest periodic
-    image), r = |x_ij|, w = W(r), f = W'(r)/r so that grad_i W_ij = x_ij * f.
+    image), w = W(r), f = W'(r)/r so that grad_i W_ij = x_ij * f, and r = |x_ij| on demand.
     """
 
     start: np.ndarray
     j: np.ndarray
     x_ij: np.ndarray
-    r: np.ndarray
     w: np.ndarray
     f: np.ndarray
+
+    @property
+    def r(self):
+        """|x_ij|, as the search computed it."""
+        return np.sqrt(self.x_ij[:, 0] * self.x_ij[:, 0] + self.x_ij[:, 1] * self.x_ij[:, 1])
 
     @property
     def count(self):
@@ -125,7 +129,7 @@ def _offset(d, a, length, periodic):
 
 
 @numba.njit(cache=True, parallel=True)
-def _search(xq, xs, r_e, h, kind, length, periodic, exclude_self, grid, fill, start, jj, xij, rr, ww, ff):
+def _search(xq, xs, r_e, h, kind, length, periodic, exclude_self, grid, fill, start, jj, xij, ww, ff):
     """One sweep over the queries: count neighbours (fill=False) or write them (fill=True), with
     the sources binned once for both sweeps (grid: origin, size, ncell, cell_start, order)."""
     origin, size, ncell, cell_start, order = grid
@@ -170,7 +174,6 @@ def _search(xq, xs, r_e, h, kind, length, periodic, exclude_self, grid, fill, st
                         jj[k] = j
                         xij[k, 0] = dx
                         xij[k, 1] = dy
-                        rr[k] = r
                         ww[k] = w(r, h, kind)
                         ff[k] = dwdr(r, h, kind) / r if r > 0.0 else 0.0
                     k += 1
@@ -192,9 +195,8 @@ class PairBuffers:
         if n > self.capacity:
             self.capacity = int(self.HEADROOM * n) + 1
             c = self.capacity
-            self.j, self.x_ij, self.r, self.w, self.f = (np.empty(c, dtype=np.int64), np.empty((c, 2)), np.empty(c),
-                                                         np.empty(c), np.empty(c))
-        return self.j[:n], self.x_ij[:n], self.r[:n], self.w[:n], self.f[:n]
+            self.j, self.x_ij, self.w, self.f = np.empty(c, dtype=np.int64), np.empty((c, 2)), np.empty(c), np.empty(c)
+        return self.j[:n], self.x_ij[:n], self.w[:n], self.f[:n]
 
 
 FAR = 1e9  # in r_e: a point this far from the domain is a diverged run, not a position
@@ -221,12 +223,12 @@ def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, bu
     empty_i = np.empty(0, dtype=np.int64)
     empty_f = np.empty(0)
     start = np.zeros(len(xq) + 1, dtype=np.int64)
-    counts = _search(*args, False, start, empty_i, np.empty((0, 2)), empty_f, empty_f, empty_f)
+    counts = _search(*args, False, start, empty_i, np.empty((0, 2)), empty_f, empty_f)
     np.cumsum(counts, out=start[1:])
     n = int(start[-1])
     if buffers is None:
-        j, x_ij, r, ww, f = np.empty(n, dtype=np.int64), np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)
+        j, x_ij, ww, f = np.empty(n, dtype=np.int64), np.empty((n, 2)), np.empty(n), np.empty(n)
     else:
-        j, x_ij, r, ww, f = buffers.take(n)
-    _search(*args, True, start, j, x_ij, r, ww, f)
-    return Pairs(start, j, x_ij, r, ww, f)
+        j, x_ij, ww, f = buffers.take(n)
+    _search(*args, True, start, j, x_ij, ww, f)
+    return Pairs(start, j, x_ij, ww, f)
