@@ -1,17 +1,21 @@
-"""Cost of one step, per phase, for still water of 16,000 and 64,000 particles on 1 and 2 threads.
+"""Cost of one step, per phase, for still water of 16,000 to 256,000 particles on 1 and 2 threads.
 
-Run:  python benchmarks/step_cost.py [--steps 50] [--sizes 16000 64000] [--threads 1 2]
+Run:  python benchmarks/step_cost.py [--steps 50] [--sizes 16000 64000 256000] [--threads 1 2]
         [--walls] [--solver bicgstab] [--preconditioner amg]
 
 The water column is 200 x 80 particles at l0 = 5 mm (16,000) or 400 x 160 (64,000), with
 periodic sides and a free surface above and below (--walls puts it in a mesh tank instead).
 Each configuration runs in its own process so the numba thread count is fresh; JIT compile time
 (the first step of a process with an empty cache) is reported apart from the median step times.
+Also printed: each process's peak memory per particle, the exponent of a power law fitted to the
+step time against N for each thread count, and the 2-thread speed-up at each size.
 """
 
 import argparse
 import json
+import math
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -90,6 +94,7 @@ def child(args):
         "first_step": first,
         "median_step": float(np.median(steps)),
         "phases": {k: float(np.median(v)) for k, v in phases.items()},
+        "peak_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     }
     print("RESULT " + json.dumps(out))
 
@@ -97,7 +102,7 @@ def child(args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=50)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[16000, 64000])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[16000, 64000, 256000])
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--walls", action="store_true")
     ap.add_argument("--solver", default="bicgstab")
@@ -130,10 +135,27 @@ def main():
     print(f"solver {args.solver} + {args.preconditioner}, {'mesh tank' if args.walls else 'periodic sides'}, "
           f"median over {args.steps} steps after 5 warm-up steps")
     names = ["neighbours", "density", "ghosts", "predictor", "poisson_assembly", "poisson_solve", "corrector", "shifting"]
-    print(f"{'particles':>9} {'threads':>7} {'step ms':>8} " + " ".join(f"{n[:14]:>14}" for n in names) + f" {'1st step s':>10}")
+    print(f"{'particles':>9} {'threads':>7} {'step ms':>8} " + " ".join(f"{n[:10]:>10}" for n in names)
+          + f" {'1st step s':>10} {'peak B/particle':>15}")
     for r in rows:
         print(f"{r['particles']:>9} {r['threads']:>7} {r['median_step'] * 1e3:8.1f} "
-              + " ".join(f"{r['phases'].get(n, 0.0) * 1e3:14.1f}" for n in names) + f" {r['first_step']:10.2f}")
+              + " ".join(f"{r['phases'].get(n, 0.0) * 1e3:10.1f}" for n in names)
+              + f" {r['first_step']:10.2f} {r['peak_bytes'] / r['particles']:15.0f}")
+    for th in args.threads:
+        pts = [(r["particles"], r["median_step"]) for r in rows if r["threads"] == th]
+        if len(pts) >= 2:
+            lx = [math.log(n) for n, _ in pts]
+            ly = [math.log(t) for _, t in pts]
+            mx, my = sum(lx) / len(lx), sum(ly) / len(ly)
+            slope = sum((a - mx) * (b - my) for a, b in zip(lx, ly)) / sum((a - mx) ** 2 for a in lx)
+            print(f"{th} thread(s): step time ~ N^{slope:.2f} from {pts[0][0]} to {pts[-1][0]} particles")
+    by = {(r["particles"], r["threads"]): r["median_step"] for r in rows}
+    for n in args.sizes:
+        keys = [(p, t) for (p, t) in by if abs(p - n) < 0.02 * n]
+        one = [by[k] for k in keys if k[1] == 1]
+        two = [by[k] for k in keys if k[1] == 2]
+        if one and two:
+            print(f"{n} particles: 2-thread speed-up {one[0] / two[0]:.2f}")
 
 
 if __name__ == "__main__":
