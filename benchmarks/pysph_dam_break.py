@@ -56,7 +56,7 @@ def pysph(python, steps, threads):
         driver = Path(tmp) / "sisph_dam_break.py"
         driver.write_text(DRIVER)
         cmd = [python, str(driver), "--scheme", "sisph", "--dx", str(DX), "--tf", repr(steps * dt),
-               "--disable-output", "-d", str(Path(tmp) / "out"), "-q"]
+               "--disable-output", "-d", str(Path(tmp) / "out")]
         if threads > 1:
             cmd.append("--openmp")
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
