@@ -19,16 +19,14 @@ import time
 from pathlib import Path
 
 CASES = {
-    "paper": ("cylinder_drop", []),
-    "dam_break": ("dam_break", ["fluid.spacing=0.00112", "time.dt=1.12e-4"]),  # 16,000 particles
+    "paper": ("cylinder_drop.toml", []),
+    "dam_break": ("dam_break.toml", ["fluid.spacing=0.00112", "time.dt=1.12e-4"]),  # 16,000 particles
 }
 PHASES = ["neighbours", "density", "ghosts", "predictor", "poisson_assembly", "poisson_solve", "coupling",
           "corrector", "shifting", "bodies", "output"]
 
 
 def child(args):
-    import numpy as np
-
     import igcbsph
 
     name, overrides = CASES[args.case]
@@ -48,16 +46,15 @@ def child(args):
                 phases[k] = phases.get(k, 0.0) + v
         n_steps = sim.n_steps
         particles = sim.model.particles.n
-    steps = len(wall)
+    steps = max(len(wall), 1)
     print("RESULT " + json.dumps({
-        "particles": particles, "first": first, "step": float(np.mean(wall)), "n_steps": n_steps,
-        "phases": {k: v / steps for k, v in phases.items()}, "iterations": float(np.mean(iterations)),
+        "particles": particles, "first": first, "step": sum(wall) / steps, "n_steps": n_steps,
+        "phases": {k: v / steps for k, v in phases.items()}, "iterations": sum(iterations) / steps,
     }))
 
 
 def run_child(args, threads, cache, steps):
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads),
-               OPENBLAS_NUM_THREADS=str(threads))
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads))
     cmd = [sys.executable, __file__, "--child", "--case", args.case, "--steps", str(steps)]
     res = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
     return json.loads([ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")][-1][7:])

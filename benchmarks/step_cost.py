@@ -124,8 +124,7 @@ def main():
     rows = []
     for n in args.sizes:
         for th in args.threads:
-            env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(th), OMP_NUM_THREADS=str(th),
-                       OPENBLAS_NUM_THREADS=str(th))
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(th), OMP_NUM_THREADS=str(th))
             cmd = [sys.executable, __file__, "--size", str(n), "--steps", str(args.steps), "--solver", args.solver,
                    "--preconditioner", args.preconditioner] + (["--walls"] if args.walls else [])
             res = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)

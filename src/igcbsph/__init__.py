@@ -11,6 +11,10 @@ from pathlib import Path
 # numba's OpenMP threads otherwise spin after each parallel loop and take the core the serial
 # parts (sparse solve, Python) need (benchmarks/step_cost.py)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# BLAS threads only slow the solver's small vector operations (norms, dots, the coupling's
+# columns) and contend with numba's for the cores: one is faster (README, Speed); this holds
+# where igcbsph is imported before numpy
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
 
