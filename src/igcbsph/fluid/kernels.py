@@ -17,57 +17,61 @@ def smoothing_length(kind: int, r_e: float) -> float:
 
 
 @numba.njit(cache=True, inline="always")
-def w(r, h, kind):
-    """W(r, h): quintic spline (Morris 1997), Wendland C2, or cubic spline, normalised in 2D."""
+def _pow4(t):
+    t2 = t * t
+    return t2 * t2
+
+
+@numba.njit(cache=True, inline="always")
+def w_dwdr(r, h, kind):
+    """W(r, h) and dW/dr together: quintic spline (Morris 1997), Wendland C2, or cubic spline,
+    normalised in 2D; dW/dr is negative inside the support, zero outside and at r = 0.
+
+    One function for both, with powers written as products, compiles to code without branches
+    (numba turns x ** n into a call of pow(), and two separate functions into branches that a
+    neighbour search, visiting distances in no order, mispredicts half the time).
+    """
     q = r / h
     if kind == QUINTIC:
         if q >= 3.0:
-            return 0.0
-        s = (3.0 - q) ** 5
+            return 0.0, 0.0
+        a = 3.0 - q
+        s, d = _pow4(a) * a, -5.0 * _pow4(a)
         if q < 2.0:
-            s -= 6.0 * (2.0 - q) ** 5
+            b = 2.0 - q
+            s, d = s - 6.0 * _pow4(b) * b, d + 30.0 * _pow4(b)
         if q < 1.0:
-            s += 15.0 * (1.0 - q) ** 5
-        return 7.0 / (478.0 * math.pi * h * h) * s
+            c = 1.0 - q
+            s, d = s + 15.0 * _pow4(c) * c, d - 75.0 * _pow4(c)
+        k = 7.0 / (478.0 * math.pi * h * h)
+        return k * s, k / h * d
     if kind == WENDLAND2:
         if q >= 2.0:
-            return 0.0
+            return 0.0, 0.0
         t = 1.0 - 0.5 * q
-        return 7.0 / (4.0 * math.pi * h * h) * t**4 * (2.0 * q + 1.0)
+        k = 7.0 / (4.0 * math.pi * h * h)
+        # d/dq [t^4 (2q+1)] = -2 t^3 (2q+1) + 2 t^4 = -5 q t^3
+        return k * _pow4(t) * (2.0 * q + 1.0), k / h * (-5.0 * q * t * t * t)
     # cubic spline
     if q >= 2.0:
-        return 0.0
-    sigma = 10.0 / (7.0 * math.pi * h * h)
+        return 0.0, 0.0
+    k = 10.0 / (7.0 * math.pi * h * h)
     if q < 1.0:
-        return sigma * (1.0 - 1.5 * q * q + 0.75 * q**3)
-    return sigma * 0.25 * (2.0 - q) ** 3
+        return k * (1.0 - 1.5 * q * q + 0.75 * q * q * q), k / h * (-3.0 * q + 2.25 * q * q)
+    b = 2.0 - q
+    return k * 0.25 * b * b * b, -k / h * 0.75 * b * b
+
+
+@numba.njit(cache=True, inline="always")
+def w(r, h, kind):
+    """W(r, h) (w_dwdr)."""
+    return w_dwdr(r, h, kind)[0]
 
 
 @numba.njit(cache=True, inline="always")
 def dwdr(r, h, kind):
-    """dW/dr (negative inside the support, zero outside and at r = 0)."""
-    q = r / h
-    if kind == QUINTIC:
-        if q >= 3.0:
-            return 0.0
-        s = -5.0 * (3.0 - q) ** 4
-        if q < 2.0:
-            s += 30.0 * (2.0 - q) ** 4
-        if q < 1.0:
-            s -= 75.0 * (1.0 - q) ** 4
-        return 7.0 / (478.0 * math.pi * h**3) * s
-    if kind == WENDLAND2:
-        if q >= 2.0:
-            return 0.0
-        t = 1.0 - 0.5 * q
-        # d/dq [t^4 (2q+1)] = -2 t^3 (2q+1) + 2 t^4 = -5 q t^3
-        return 7.0 / (4.0 * math.pi * h**3) * (-5.0 * q * t**3)
-    if q >= 2.0:
-        return 0.0
-    sigma = 10.0 / (7.0 * math.pi * h**3)
-    if q < 1.0:
-        return sigma * (-3.0 * q + 2.25 * q * q)
-    return -sigma * 0.75 * (2.0 - q) ** 2
+    """dW/dr (w_dwdr)."""
+    return w_dwdr(r, h, kind)[1]
 
 
 def lattice_distances(l0, r_e):

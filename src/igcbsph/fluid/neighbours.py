@@ -6,7 +6,7 @@ import numba
 import numpy as np
 
 from ..errors import RunFailure
-from .kernels import dwdr, w
+from .kernels import w_dwdr
 
 
 @dataclass(frozen=True)
@@ -122,14 +122,45 @@ def _bin(xs, origin, size, ncell, periodic):
 
 
 @numba.njit(cache=True, inline="always")
-def _offset(d, a, length, periodic):
-    if periodic[a]:
-        d -= length[a] * np.round(d / length[a])
-    return d
+def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill, jj, xij):
+    """Sources order[q0:q1] within r_e of query i at (xi, yi): counted, or (j, x_ij) written from
+    slot k on, below kend. wrap = (lx, ly): the periodic lengths, 0 along an open axis.
+
+    Without branches on the distance test, which fails for about half the candidates in no order
+    a branch predictor could learn: every candidate is written to slot k, and k moves on past
+    the ones kept.
+    """
+    lx, ly = wrap
+    for q in range(q0, q1):
+        j = order[q]
+        dx = xi - xs[j, 0]
+        dy = yi - xs[j, 1]
+        if lx > 0.0:
+            dx -= lx * np.round(dx / lx)
+        if ly > 0.0:
+            dy -= ly * np.round(dy / ly)
+        keep = (dx * dx + dy * dy < r2max) & ((not exclude_self) | (j != i))
+        if fill and k < kend:
+            jj[k] = j
+            xij[k, 0] = dx
+            xij[k, 1] = dy
+        k += keep
+    return k
 
 
 @numba.njit(cache=True, parallel=True)
-def _search(xq, xs, r_e, h, kind, length, periodic, exclude_self, grid, fill, start, jj, xij, ww, ff):
+def _kernel_values(h, kind, xij, ww, ff):
+    """W and W'/r of every pair: a pass of its own, which compiles to code without branches
+    (inside the search's loop it would not)."""
+    for p in numba.prange(xij.shape[0]):
+        r = np.sqrt(xij[p, 0] * xij[p, 0] + xij[p, 1] * xij[p, 1])
+        wk, dk = w_dwdr(r, h, kind)
+        ww[p] = wk
+        ff[p] = dk / r if r > 0.0 else 0.0
+
+
+@numba.njit(cache=True, parallel=True)
+def _search(xq, xs, r_e, length, periodic, exclude_self, grid, fill, start, jj, xij):
     """One sweep over the queries: count neighbours (fill=False) or write them (fill=True), with
     the sources binned once for both sweeps (grid: origin, size, ncell, cell_start, order)."""
     origin, size, ncell, cell_start, order = grid
@@ -143,40 +174,31 @@ def _search(xq, xs, r_e, h, kind, length, periodic, exclude_self, grid, fill, st
     for a in range(2):
         lo[a] = -1 if (not periodic[a] or ncell[a] >= 3) else 0
         hi[a] = 1 if (not periodic[a] or ncell[a] >= 2) else 0
+    # scalars, not array reads the pair writes could alias in the inner loop
+    wrap = (length[0] if periodic[0] else 0.0, length[1] if periodic[1] else 0.0)
     for i in numba.prange(nq):
-        cx = _cell(xq[i, 0], 0, origin, size, ncell, periodic)
-        cy = _cell(xq[i, 1], 1, origin, size, ncell, periodic)
+        xi, yi = xq[i, 0], xq[i, 1]
+        cx = _cell(xi, 0, origin, size, ncell, periodic)
+        cy = _cell(yi, 1, origin, size, ncell, periodic)
         k = start[i] if fill else 0
+        kend = start[i + 1] if fill else 0
         for oy in range(lo[1], hi[1] + 1):
             ny = cy + oy
             if periodic[1]:
                 ny = ny % ncell[1]
             elif ny < 0 or ny >= ncell[1]:
                 continue
-            for ox in range(lo[0], hi[0] + 1):
-                nx = cx + ox
-                if periodic[0]:
-                    nx = nx % ncell[0]
-                elif nx < 0 or nx >= ncell[0]:
-                    continue
-                c = nx + ncell[0] * ny
-                for q in range(cell_start[c], cell_start[c + 1]):
-                    j = order[q]
-                    if exclude_self and j == i:
-                        continue
-                    dx = _offset(xq[i, 0] - xs[j, 0], 0, length, periodic)
-                    dy = _offset(xq[i, 1] - xs[j, 1], 1, length, periodic)
-                    r2 = dx * dx + dy * dy
-                    if r2 >= r2max:
-                        continue
-                    if fill:
-                        r = np.sqrt(r2)
-                        jj[k] = j
-                        xij[k, 0] = dx
-                        xij[k, 1] = dy
-                        ww[k] = w(r, h, kind)
-                        ff[k] = dwdr(r, h, kind) / r if r > 0.0 else 0.0
-                    k += 1
+            row = ncell[0] * ny
+            if periodic[0]:
+                for ox in range(lo[0], hi[0] + 1):
+                    c = row + (cx + ox) % ncell[0]
+                    k = _scan(i, xi, yi, cell_start[c], cell_start[c + 1], k, kend, order, xs, r2max, wrap,
+                              exclude_self, fill, jj, xij)
+            else:
+                # the row's cells cx-1..cx+1 are consecutive, and so are their sources
+                q0 = cell_start[row + max(cx - 1, 0)]
+                q1 = cell_start[row + min(cx + 2, ncell[0])]
+                k = _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill, jj, xij)
         counts[i] = k
     return counts
 
@@ -199,6 +221,16 @@ class PairBuffers:
         return self.j[:n], self.x_ij[:n], self.w[:n], self.f[:n]
 
 
+@numba.njit(cache=True)
+def _first_astray(x, lower, far):
+    """The first point not finite or farther than far from lower along an axis; -1 if none."""
+    for p in range(x.shape[0]):
+        for a in range(2):
+            if not abs(x[p, a] - lower[a]) <= far:  # NaN fails the test too
+                return p
+    return -1
+
+
 FAR = 1e9  # in r_e: a point this far from the domain is a diverged run, not a position
 
 
@@ -208,27 +240,24 @@ def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, bu
     xq = np.ascontiguousarray(x_query, dtype=np.float64)
     xs = np.ascontiguousarray(x_source, dtype=np.float64)
     for name, x in (("query", xq), ("source", xs)):
-        bad = ~np.isfinite(x).all(axis=1)
-        if bad.any():
-            raise RunFailure(f"non-finite position of {name} point {int(np.argmax(bad))} in the neighbour search")
+        k = _first_astray(x, box.lower, FAR * r_e)
+        if k >= 0 and not np.isfinite(x[k]).all():
+            raise RunFailure(f"non-finite position of {name} point {k} in the neighbour search")
         # finite but absurd (a run diverging within a step): the cell count would overflow
-        far = np.abs(x - box.lower).max(axis=1, initial=0.0) > FAR * r_e
-        if far.any():
-            k = int(np.argmax(far))
+        if k >= 0:
             raise RunFailure(f"{name} point {k} at ({x[k, 0]:.3g}, {x[k, 1]:.3g}) m is over {FAR:.0e} r_e from the domain "
                              "in the neighbour search: the run has diverged")
     origin, size, ncell = _grid(xs, xq, float(r_e), box.lower, box.length, box.periodic)
     grid = (origin, size, ncell, *_bin(xs, origin, size, ncell, box.periodic))
-    args = (xq, xs, float(r_e), float(h), int(kind), box.length, box.periodic, exclude_self, grid)
-    empty_i = np.empty(0, dtype=np.int64)
-    empty_f = np.empty(0)
+    args = (xq, xs, float(r_e), box.length, box.periodic, exclude_self, grid)
     start = np.zeros(len(xq) + 1, dtype=np.int64)
-    counts = _search(*args, False, start, empty_i, np.empty((0, 2)), empty_f, empty_f)
+    counts = _search(*args, False, start, np.empty(0, dtype=np.int64), np.empty((0, 2)))
     np.cumsum(counts, out=start[1:])
     n = int(start[-1])
     if buffers is None:
         j, x_ij, ww, f = np.empty(n, dtype=np.int64), np.empty((n, 2)), np.empty(n), np.empty(n)
     else:
         j, x_ij, ww, f = buffers.take(n)
-    _search(*args, True, start, j, x_ij, ww, f)
+    _search(*args, True, start, j, x_ij)
+    _kernel_values(float(h), int(kind), x_ij, ww, f)
     return Pairs(start, j, x_ij, ww, f)
