@@ -69,6 +69,7 @@ Neumann condition (26) at integration points facing the other part within r_e sh
 out (their ghosts would land in the other part's cells).
 """
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -79,6 +80,7 @@ from ..walls.surface import closest_points, inside
 from .forces import moment
 
 P_NORM = 8  # p of the pair's overlap norm: nearly its deepest vertex, yet smooth
+REACH = 0.625  # the segments looked at reach a quarter of the box's half-diagonal beyond it
 ZETA_MAX = 0.99
 MIN_RESTITUTION = 0.15  # about restitution(ZETA_MAX): a dashpot that never pulls keeps more
 
@@ -113,6 +115,7 @@ def restitution(zeta):
     return -math.exp(-zeta * p / s) * (math.cos(p) - zeta / s * math.sin(p))
 
 
+@functools.lru_cache(maxsize=64)
 def damping_ratio(e):
     """zeta with restitution(zeta) = e, by bisection (restitution falls as zeta grows)."""
     lo, hi = 0.0, ZETA_MAX
@@ -287,9 +290,9 @@ class Contacts:
         gap = self.settings.gap
         xi, length, normal, point = [], [], [], []
         for mine, theirs, sign in ((ob, oo, 1.0), (oo, ob, -1.0)):
-            # theirs' segments near mine's vertices: a vertex deeper in theirs than mine's own
-            # size is no contact, so none farther is needed
-            seg = theirs.near(0.5 * (mine.lo + mine.hi), np.linalg.norm(mine.hi - mine.lo))
+            # theirs' segments near mine's vertices: a vertex deeper in theirs than a quarter of
+            # mine's size is no contact, so none farther is needed
+            seg = theirs.near(0.5 * (mine.lo + mine.hi), REACH * np.linalg.norm(mine.hi - mine.lo))
             if seg is None:
                 continue
             k, xi_k, n_k, s_k = touching(mine.vertices, seg, theirs.all(), gap)
