@@ -217,8 +217,9 @@ def test_stack_at_rest_carries_m_g_and_2_m_g(watch):
 
 
 def test_colliding_bodies_keep_momentum_and_angular_momentum():
-    """Two spinning disks meeting off-centre with friction, no gravity: their total momentum and
-    angular momentum stay to 1e-12 relative (the forces are equal, opposite and on one line)."""
+    """A spinning disk and a box meeting off-centre with friction, no gravity: their total
+    momentum and angular momentum stay to 1e-12 relative (the forces are equal, opposite and on
+    one line)."""
     parts = [floor()]
     a = add_body(parts, disk((0.3, 0.25), 0.05, 0.01), 1000.0)
     b = add_body(parts, box((0.45, 0.24), (0.08, 0.06), 0.01), 600.0)
@@ -291,3 +292,9 @@ def test_explicit_euler_holds_a_damped_contact():
     variant) and not at e = 0.9, whose resting contact grows."""
     t, x, vx, b = slide(0.3, symplectic=False)
     assert abs(vx[-1]) < 1e-6 and abs((x[-1] - x[0]) / (0.5**2 / (2 * 0.3 * 9.81)) - 1.0) < 0.05
+    parts = [floor()]
+    b = add_body(parts, box((0.45, 0.0), (0.1, 0.05), 0.01), 1000.0, symplectic=False)
+    contacts = Contacts(ContactSettings(restitution=0.9))
+    for _ in range(int(0.5 / DT)):
+        _, total = step(contacts, parts, [b])
+    assert abs(-total[0, 1] / (b.mass * 9.81) - 1.0) > 0.1  # not at rest: use the symplectic variant

@@ -24,16 +24,19 @@ body (the square root of its area). The sum is the quadrature of a line integral
 overlap, so it converges as the meshes are refined, whatever the number of vertices; the power
 p = 8 makes it nearly a maximum, so a flat face of any width, a corner and a disk's cap give
 resultant stiffnesses k C^2 with C = sum_i g_i within a factor of about two of one another
-(a contact lasting between about 0.8 and 1.2 times the set number of steps), while keeping the
+(a contact lasting between about 0.8 and 1.2 times the set number of steps; a corner striking
+while the body turns, its effective mass smaller, ends sooner), while keeping the
 force continuous (g_i vanishes with xi_i: a vertex comes into contact with no force) and
 elastic: U is a function of the positions. A tilted body presses hardest with its deepest
 vertices (g_i ~ xi_i^7), which rights it; a box at rest carries its weight exactly, since the
 force is what settles at the equilibrium. (Where one pair touches on two faces, a body in a
 tank's corner, the deeper face takes nearly all, as it would with two springs.)
 
-Spring and dashpot. The normal force is F = max(0, k xi + (c / C) dxi/dt), shared as g_i F: the
-dashpot's dissipation function c (dxi/dt)^2 / (2 C) divides by C so that the damping ratio of
-the resultant, c C / (2 sqrt(k C^2 m)), does not depend on C either. k and c are set from the
+Spring and dashpot. The normal force on vertex i is g_i max(0, k xi + c dxi_i/dt): each vertex
+has its own dashpot, weighted by its share g_i of the spring, so that a body rocking on a face
+is damped too (xi, nearly a maximum, changes only to second order as it rocks). Pressed flat,
+a face gives the resultant k C^2 xi_i + c C dxi_i/dt, whose damping ratio
+c C / (2 sqrt(k C^2 m)) = c / (2 sqrt(k m)) does not depend on C. k and c are set from the
 time step and the pair's effective mass m (the body's against a wall, m_a m_b / (m_a + m_b)
 between bodies) so that a contact with C = 1 lasts `steps_per_contact` steps and rebounds
 with the restitution e. The force never pulls, so a contact ends when the force vanishes, a
@@ -47,8 +50,9 @@ slow impact rebounds with less than e; the number of steps bounds T_c.
 
 Tangential spring. One spring per pair, at the centre of pressure sum g_i x_i / C and across
 the mean normal: its force grows by -k_t v_t dt with the tangential relative velocity v_t
-there, turns with the pair's normal, and with the dashpot -c_t v_t is capped at mu C F (the
-spring then holds the cap). Sliding, the friction is mu times the normal force; slowing down,
+there, turns with the pair's normal, and with the dashpot -c_t v_t is capped at mu times the
+sum of the vertices' normal forces (the spring then holds the cap); k_t and c_t are k C^2 and
+c C, the resultant's, times tangential_stiffness. Sliding, the friction is mu times the normal force; slowing down,
 the spring takes hold and the body stops and stays. The spring forces are the history a
 restart keeps (state, restore).
 
@@ -57,7 +61,10 @@ In the step. The implicit coupling solves m z = F_fluid + m g for the bodies' ac
 start of the step: call `Contacts.forces(boundary.parts, bodies, dt)` once per step, before
 the pressure solve, and add `totals(...)[body.part]` to the (fx, fy, M) per part that the
 solve takes as `forces` (the viscous reactions), so that m z = F_fluid + F_contact + m g;
-without the implicit coupling, add it to the force given to Body.advance. The walls' totals
+without the implicit coupling, add it to the force given to Body.advance. The moments there
+are about each part's reference point, which for a body is its centroid (setup.parts), as
+here. k grows as 1/dt^2: where dt changes, the stiffness follows it, and the tangential
+springs, kept as forces rather than displacements, do not jump. The walls' totals
 are the reactions, to report beside the fluid's force on them. The overlap check
 (walls.boundary.overlapping) should then no longer stop a run for a touching pair.
 
