@@ -6,7 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from igcbsph.bodies.contact import ContactSettings, Contacts, damping_ratio, restitution, totals
+from igcbsph.bodies.contact import (
+    Contacts,
+    ContactSettings,
+    damping_ratio,
+    restitution,
+    totals,
+)
 from igcbsph.bodies.rigid import Body, mass_properties
 from igcbsph.config.problem import Motion
 from igcbsph.walls.boundary import make_part
@@ -72,7 +78,7 @@ def drop(e, h0, dt, t_end, g=G, v0=0.0):
     b.state.theta = FLAT
     b.state.v = np.array([0.0, v0])
     contacts = Contacts(ContactSettings(restitution=e))
-    n = int(round(t_end / dt))
+    n = round(t_end / dt)
     heights, force = np.empty(n), np.empty(n)
     for s in range(n):
         _, total = step(contacts, parts, [b], dt, g)
@@ -118,7 +124,7 @@ def test_dry_bounce_comes_to_rest_carrying_its_weight():
 @pytest.mark.slow
 def test_dry_bounce_comes_to_rest_at_high_restitution():
     """e = 0.9 bounces for a few seconds, then rests with m g on the floor within 0.5 %."""
-    heights, force, b, _, _ = drop(0.9, 0.1, DT, 5.0)
+    _, force, b, _, _ = drop(0.9, 0.1, DT, 5.0)
     assert abs(force[-1] / (b.mass * 9.81) - 1.0) < 0.005
     assert np.linalg.norm(b.v) < 1e-6
 
@@ -129,7 +135,7 @@ def slide(mu, v0=0.5, t_end=0.4, symplectic=True, cell=0.01, split=None):
     b = add_body(parts, box((0.3, 0.0), (0.1, 0.05), 0.01), 1000.0, symplectic)
     b.state.v = np.array([v0, 0.0])
     contacts = Contacts(ContactSettings(friction=mu))
-    n = int(round(t_end / DT))
+    n = round(t_end / DT)
     x, vx = np.empty(n), np.empty(n)
     for s in range(n):
         if split is not None and s == split:
@@ -151,7 +157,7 @@ def test_friction_decelerates_at_mu_g_and_stops():
     """mu = 0.3: the sliding box slows at mu g within 5 %, stops where v0^2 / (2 mu g) puts it,
     and stays."""
     mu, v0 = 0.3, 0.5
-    t, x, vx, b = slide(mu, v0)
+    t, x, vx, _ = slide(mu, v0)
     t_stop = v0 / (mu * 9.81)
     window = (t > 0.2 * t_stop) & (t < 0.8 * t_stop)
     decel = -np.polyfit(t[window], vx[window], 1)[0]
@@ -184,7 +190,7 @@ def stack(t_end, dt):
     bottom = add_body(parts, box((0.45, 0.0), (0.1, 0.05), 0.01), 1000.0)
     top = add_body(parts, box((0.46, 0.05), (0.08, 0.05), 0.01), 1250.0)
     contacts = Contacts(ContactSettings())
-    n = int(round(t_end / dt))
+    n = round(t_end / dt)
     history = []
     for s in range(n):
         found, total = step(contacts, parts, [bottom, top], dt)
@@ -201,7 +207,7 @@ def test_stack_at_rest_carries_m_g_and_2_m_g(watch):
     history, bottom, top = stack(settle + watch, dt)
     weight = bottom.mass * 9.81
     assert top.mass == pytest.approx(bottom.mass, rel=1e-12)
-    settled = history[int(round(settle / dt)):]
+    settled = history[round(settle / dt):]
     for found, total, _, _ in settled[::100]:
         pair = {(c.body, c.other): c for c in found}
         on_floor = pair[(1, 0)].force[1]
@@ -280,7 +286,7 @@ def test_gap_keeps_the_surfaces_apart():
     b.state.theta = FLAT
     contacts = Contacts(ContactSettings(gap=gap))
     for _ in range(int(0.6 / DT)):
-        found, total = step(contacts, parts, [b])
+        _, total = step(contacts, parts, [b])
     clearance = b.x[1] - bottom
     assert 0.9 * gap < clearance < gap
     assert abs(-total[0, 1] / (b.mass * 9.81) - 1.0) < 0.005
@@ -290,7 +296,7 @@ def test_explicit_euler_holds_a_damped_contact():
     """Body.advance's explicit Euler (moving with the old velocity) is stable while
     omega dt < 2 zeta: it works at e = 0.5 (the box slides and stops as with the symplectic
     variant) and not at e = 0.9, whose resting contact grows."""
-    t, x, vx, b = slide(0.3, symplectic=False)
+    _, x, vx, _ = slide(0.3, symplectic=False)
     assert abs(vx[-1]) < 1e-6 and abs((x[-1] - x[0]) / (0.5**2 / (2 * 0.3 * 9.81)) - 1.0) < 0.05
     parts = [floor()]
     b = add_body(parts, box((0.45, 0.0), (0.1, 0.05), 0.01), 1000.0, symplectic=False)
