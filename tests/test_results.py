@@ -134,20 +134,19 @@ def test_tables_are_the_csv_modules(out, name, key, kind):
             np.testing.assert_array_equal(values, [float(r[col]) for r in mine], err_msg=f"{n}.{col}")
 
 
-def test_body_position_is_the_explicit_euler_integral_of_its_velocity(out):
+def test_body_position_is_the_symplectic_euler_integral_of_its_velocity(out):
     res = read_results(out)
     body = res.bodies["cylinder"]
     dt = res.run["case"]["time"]["dt"]
     y0 = res.run["bodies"][0]["centroid"][1]
-    vy0 = res.run["case"]["body"][0]["velocity"][1]
+    assert res.run["case"]["coupling"]["integrator"] == "symplectic"
     np.testing.assert_array_equal(body.step, np.arange(1, 41))
     np.testing.assert_allclose(body.time, body.step * dt, rtol=1e-11, atol=0)
     assert body.vy[-1] < -0.05  # it sinks
-    # row k: y_k = y_{k-1} + dt vy_{k-1}, to the csv's 12 printed digits
+    # row k: y_k = y_{k-1} + dt vy_k (moved with the new velocity), to the csv's 12 printed digits
     y_prev = np.concatenate([[y0], body.y[:-1]])
-    vy_prev = np.concatenate([[vy0], body.vy[:-1]])
-    np.testing.assert_allclose(body.y, y_prev + dt * vy_prev, rtol=0, atol=2e-12)
-    np.testing.assert_allclose(body.y, y0 + dt * np.cumsum(vy_prev), rtol=0, atol=1e-11)
+    np.testing.assert_allclose(body.y, y_prev + dt * body.vy, rtol=0, atol=2e-12)
+    np.testing.assert_allclose(body.y, y0 + dt * np.cumsum(body.vy), rtol=0, atol=1e-11)
 
 
 def test_run_is_run_json(out):

@@ -116,8 +116,9 @@ class Coupling:
         choices=("implicit", "staggered"),
     )
     integrator: str = key(
-        "euler",
-        "body update (31)-(32): 'euler' (explicit, the paper's) or 'symplectic' (semi-implicit Euler)",
+        "symplectic",
+        "body update (31)-(32): 'symplectic' (semi-implicit Euler: moved with the new velocity) or 'euler' "
+        "(explicit, the paper's; it amplifies an oscillation, so a lightly damped contact grows)",
         choices=("euler", "symplectic"),
     )
     torque: str = key(
