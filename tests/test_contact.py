@@ -304,3 +304,73 @@ def test_explicit_euler_holds_a_damped_contact():
     for _ in range(int(0.5 / DT)):
         _, total = step(contacts, parts, [b])
     assert abs(-total[0, 1] / (b.mass * 9.81) - 1.0) > 0.1  # not at rest: use the symplectic variant
+
+
+def roll(mu_r, omega0=3.0, t_end=1.5):
+    """A disk of 0.05 m (1000 kg/m^3) resting on a face of the floor, rolling at omega0 without
+    slipping (v = -omega0 R): its angular velocity per step, and the body."""
+    parts = [floor()]
+    R = 0.05
+    b = add_body(parts, disk((0.5, R * math.cos(FLAT)), R, 0.01), 1000.0)
+    b.state.theta = FLAT
+    contacts = Contacts(ContactSettings(restitution=0.5, friction=0.5, rolling=mu_r))
+    for _ in range(int(0.1 / DT)):  # settle onto the floor at rest
+        step(contacts, parts, [b])
+    b.state.omega, b.state.v = omega0, np.array([-omega0 * R, 0.0])
+    n = int(t_end / DT)
+    omega = np.empty(n)
+    for s in range(n):
+        step(contacts, parts, [b])
+        omega[s] = b.omega
+    return omega, b
+
+
+def test_rolling_resistance_slows_a_rolling_disk_by_its_couple_and_stops_it():
+    """Rolling on the floor, the couple mu_r R m g about the contact (R = sqrt(A/pi); Ai et al.
+    2011, model C) slows the disk by alpha = mu_r R m g / (I + m R^2) more than it slows rolling
+    freely (the polygon loses a little at each vertex: 0.24 rad/s^2 here), within 5 % at the
+    default mu_r = 0.02 (measured +3.5 %, the dashpot's share as the couple rebuilds after each
+    vertex); the disk stops and rocks back on the rolling spring, and 2 s after stopping turns at
+    under 2e-3 rad/s (1e-4 m/s at its rim)."""
+    mu_r, omega0 = 0.02, 3.0
+    t_end = 3.5
+
+    def deceleration(omega):
+        t = DT * np.arange(1, len(omega) + 1)
+        rolling = (omega < 0.9 * omega0) & (omega > 0.1 * omega0) & (t < 1.0)
+        return -np.polyfit(t[rolling], omega[rolling], 1)[0], t
+
+    omega, b = roll(mu_r, omega0, t_end)
+    free, _ = roll(0.0, omega0, 1.0)
+    R = math.sqrt(b.props.area / math.pi)
+    alpha = mu_r * R * b.mass * 9.81 / (b.props.inertia + b.mass * R * R)
+    slowed, t = deceleration(omega)
+    loss, _ = deceleration(free)
+    assert 0.0 < loss < 0.1 * alpha
+    assert abs((slowed - loss) / alpha - 1.0) < 0.05, f"{slowed - loss:.3f} rad/s^2, alpha = {alpha:.3f}"
+    assert np.abs(omega[t > omega0 / alpha + 2.0]).max() < 2e-3
+
+
+def test_the_rolling_couple_keeps_angular_momentum():
+    """Two disks rolling into each other on no floor and in no gravity, with rolling resistance:
+    the couple on one is minus the couple on the other, so the angular momentum stays to
+    1e-12 relative."""
+    parts = [floor()]
+    a = add_body(parts, disk((0.3, 0.2), 0.05, 0.01), 1000.0)
+    b = add_body(parts, disk((0.42, 0.2), 0.05, 0.01), 700.0)
+    a.state.v, a.state.omega = np.array([0.5, 0.0]), 4.0
+    b.state.v, b.state.omega = np.array([-0.3, 0.0]), -2.0
+    bodies = [a, b]
+    contacts = Contacts(ContactSettings(restitution=0.5, friction=0.5, rolling=0.1))
+
+    def angular():
+        return sum(q.mass * (q.x[0] * q.v[1] - q.x[1] * q.v[0]) + q.props.inertia * q.omega for q in bodies)
+
+    l0 = angular()
+    scale = sum(q.mass * np.linalg.norm(q.x) * np.linalg.norm(q.v) + q.props.inertia * abs(q.omega) for q in bodies)
+    touched = 0
+    for _ in range(int(0.15 / DT)):
+        found, _ = step(contacts, parts, bodies, g=np.zeros(2))
+        touched += any(c.other != 0 for c in found)
+    assert touched > 20
+    assert abs(angular() - l0) < 1e-12 * scale

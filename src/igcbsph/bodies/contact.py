@@ -89,6 +89,7 @@ from .forces import moment
 P_NORM = 8  # p of the pair's overlap norm: nearly its deepest vertex, yet smooth
 REACH = 0.625  # the segments looked at reach a quarter of the box's half-diagonal beyond it
 ZETA_MAX = 0.99
+ROLLING_DAMPING = 0.3  # damping ratio of the rolling spring (Ai et al. 2011)
 MIN_RESTITUTION = 0.15  # about restitution(ZETA_MAX): a dashpot that never pulls keeps more
 
 
@@ -99,12 +100,13 @@ class ContactSettings:
     gap: float = 0.0  # distance at which contact begins [m]
     steps_per_contact: float = 30.0  # duration of a contact in time steps
     tangential_stiffness: float = 1.0  # k_t / k, and c_t / c
+    rolling: float = 0.0  # mu_r: rolling resistance, the largest couple over R_r times the normal force
 
     def __post_init__(self):
         if not MIN_RESTITUTION <= self.restitution <= 1.0:
             raise ValueError(f"contact restitution {self.restitution} is not in [{MIN_RESTITUTION}, 1]")
-        if self.friction < 0.0 or self.gap < 0.0 or self.tangential_stiffness < 0.0:
-            raise ValueError("contact friction, gap and tangential stiffness must not be negative")
+        if min(self.friction, self.gap, self.tangential_stiffness, self.rolling) < 0.0:
+            raise ValueError("contact friction, gap, tangential stiffness and rolling resistance must not be negative")
         if self.steps_per_contact < 4.0:
             raise ValueError(f"contact steps_per_contact {self.steps_per_contact} resolves no contact (at least 4)")
 
@@ -249,16 +251,17 @@ class Contacts:
 
     def __init__(self, settings: ContactSettings):
         self.settings = settings
-        self.spring = {}  # (body part, other part) -> tangential spring force (2,)
+        self.spring = {}  # (body part, other part) -> tangential spring force (2,) and rolling couple
         self._shapes = {}  # part index -> _Shape
 
     def state(self) -> dict:
         keys = sorted(self.spring)
         return {"pairs": np.array(keys, dtype=np.int64).reshape(-1, 2),
-                "spring": np.array([self.spring[k] for k in keys], dtype=np.float64).reshape(-1, 2)}
+                "spring": np.array([self.spring[k] for k in keys], dtype=np.float64).reshape(-1, 3)}
 
     def restore(self, data: dict):
         pairs, springs = np.asarray(data["pairs"]), np.asarray(data["spring"], dtype=np.float64)
+        springs = springs.reshape(-1, 3)
         self.spring = {(int(a), int(b)): springs[n].copy() for n, (a, b) in enumerate(pairs.reshape(-1, 2))}
 
     def _shape(self, k, part):
@@ -340,7 +343,8 @@ class Contacts:
                - point_kinematics(centre[None], oo.part.ref0, oo.part.state)[0][0])
         v_t = v_c - (v_c @ n_mean) * n_mean
         k_t, c_t = self.settings.tangential_stiffness * k * C**2, self.settings.tangential_stiffness * c * C
-        held = self.spring.get((ob.index, oo.index), np.zeros(2))
+        history = self.spring.get((ob.index, oo.index), np.zeros(3))
+        held = history[:2]
         turned = held - (held @ n_mean) * n_mean  # the spring turns with the contact
         if np.linalg.norm(turned) > 0.0:
             turned *= np.linalg.norm(held) / np.linalg.norm(turned)
@@ -350,11 +354,37 @@ class Contacts:
         if np.linalg.norm(f_t) > cap:
             f_t *= cap / np.linalg.norm(f_t)  # sliding: Coulomb's limit, and the spring holds it
             spring_t = f_t + c_t * v_t
-        self.spring[(ob.index, oo.index)] = spring_t
+        rolling = self._rolling(history[2], body, other, wall, oo.part.state.omega, k * C**2, f_n, dt)
+        self.spring[(ob.index, oo.index)] = np.array([spring_t[0], spring_t[1], rolling[0]])
 
         force = f_i.sum(axis=0) + f_t
         x_body = body.x
         x_other = oo.part.ref0 + oo.part.state.c if wall else other.x
-        torque = moment(point - x_body, f_i) + moment((centre - x_body)[None], f_t[None])
-        other_torque = -(moment(point - x_other, f_i) + moment((centre - x_other)[None], f_t[None]))
+        # the rolling resistance is a couple: the same moment about any point
+        torque = moment(point - x_body, f_i) + moment((centre - x_body)[None], f_t[None]) + rolling[1]
+        other_torque = -(moment(point - x_other, f_i) + moment((centre - x_other)[None], f_t[None])) - rolling[1]
         return ContactForce(ob.index, oo.index, force, torque, centre, other_torque, f_n, float(deepest))
+
+    def _rolling(self, held, body, other, wall, omega_other, k_n, f_n, dt):
+        """(spring couple kept, couple on the body) of the rolling resistance (Ai et al. 2011,
+        model C): a rotational spring on the relative rotation, k_r = 2.25 (mu_r R_r)^2 k_n, its
+        couple capped at mu_r R_r f_n, with a dashpot of damping ratio ROLLING_DAMPING on the
+        moment of inertia about the contact while below the cap (none at the cap). R_r: the body's radius
+        sqrt(A/pi), R_a R_b / (R_a + R_b) between two bodies."""
+        mu_r = self.settings.rolling
+        if mu_r == 0.0 or f_n <= 0.0:
+            return 0.0, 0.0
+        radius = math.sqrt(body.props.area / math.pi)
+        inertia = body.props.inertia + body.mass * radius * radius
+        if not wall:
+            r_o = math.sqrt(other.props.area / math.pi)
+            radius = radius * r_o / (radius + r_o)
+            inertia = min(inertia, other.props.inertia + other.mass * r_o * r_o)
+        omega_r = body.omega - omega_other
+        k_r = 2.25 * (mu_r * radius) ** 2 * k_n
+        cap = mu_r * radius * f_n
+        spring_r = held - k_r * omega_r * dt
+        if abs(spring_r) >= cap:
+            spring_r = math.copysign(cap, spring_r)  # rolling: the largest couple, held by the spring
+            return spring_r, spring_r
+        return spring_r, spring_r - 2.0 * ROLLING_DAMPING * math.sqrt(k_r * inertia) * omega_r
