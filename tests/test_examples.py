@@ -24,19 +24,20 @@ def test_the_examples_are_there():
 
 @pytest.mark.parametrize("name", CASES)
 def test_example_loads_and_builds(name):
-    """The case file loads and, coarsened, builds a model with fluid in it; dt <= end, output > 0."""
+    """The case file loads and, coarsened, builds a model with fluid in it (but for the dry cases,
+    bodies and walls only); dt <= end, output > 0."""
     cfg = config.load(EXAMPLES / name)
     model = build_model(coarse(name))
-    assert model.particles.n > 0
+    assert model.particles.n > 0 or (not cfg.fluid.region and model.dynamic_bodies)
     assert cfg.time.dt <= cfg.time.end and cfg.output.every > 0
 
 
-PHYSICS_TABLES = {"case", "fluid", "wall", "body", "domain", "physics", "time", "output", "probe", "guard"}
+PHYSICS_TABLES = {"case", "fluid", "wall", "body", "domain", "physics", "time", "output", "probe", "guard", "contact"}
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_example_holds_only_physics(name):
-    """A case file states the problem: geometry, fluid, gravity, time, output, probes. The
+    """A case file states the problem: geometry, fluid, gravity, contact, time, output, probes. The
     method (kernel, isph, igcb, shifting, poisson, coupling) is the solver's default, one for
     every case."""
     import tomllib
@@ -89,13 +90,14 @@ def audited_step(cfg, model):
     force = fluid_weight + model.internal_force
     magnitudes = np.abs(fluid_weight).sum() + np.abs(model.internal_force).sum()
     dynamic = {b.part for b in model.dynamic_bodies}
-    for part, f in enumerate(model.forces):
+    loads = model.with_contact(model.forces)  # the fluid's and the contacts' force on each part
+    for part, f in enumerate(loads):
         magnitudes += np.abs(f[:2]).sum()
         if part not in dynamic:
             force = force - np.array(f[:2])
     for b in model.dynamic_bodies:
         free = b.active[:2]
-        force = force + np.where(free, b.mass * g, -np.array(model.forces[b.part][:2]))
+        force = force + np.where(free, b.mass * g, -np.array(loads[b.part][:2]))
         magnitudes += np.abs(b.mass * g).sum()
     kicks = (P.m * np.linalg.norm(P.u - u0, axis=1)).sum()
     kicks += sum(b.mass * np.linalg.norm(b.v - v) for b, v in zip(model.dynamic_bodies, v0))

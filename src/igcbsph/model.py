@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bodies import coupling
+from .bodies.contact import Contacts, ContactSettings
+from .bodies.contact import totals as contact_totals
 from .bodies.forces import part_forces, untaken_torque
 from .errors import RunFailure
 from .fluid import operators as op
@@ -63,6 +65,7 @@ class Constants:
         return float(w(0.0, self.h, self.kernel))
 
 
+DEEPEST_CONTACT = 0.25  # a contact's overlap beyond this share of its body's size stops the run
 RIGID_FIELDS = ("c", "theta", "v", "omega", "a", "alpha")  # a part's RigidState, as a checkpoint keeps it
 
 
@@ -75,7 +78,8 @@ class StepReport:
 class Model:
     """Fluid particles, the walls and bodies around them, and the step that advances them."""
 
-    def __init__(self, particles: Particles, c: Constants, solver: SolverSettings, boundary=None, bodies=()):
+    def __init__(self, particles: Particles, c: Constants, solver: SolverSettings, boundary=None, bodies=(),
+                 contact: ContactSettings | None = None):
         self.particles = particles
         self.bodies = list(bodies)
         self.dynamic_bodies = [b for b in bodies if not b.prescribed]  # those the fluid moves
@@ -99,6 +103,10 @@ class Model:
         self.reaction_viscous = np.zeros_like(self.reaction)  # the viscous part of this step's reactions
         self.p_wall = np.zeros(K)  # (26) the integration-point pressure of the last step
         self.forces = []
+        # bodies that touch: the contact model, this step's contacts and their load per part
+        self.contacts = Contacts(contact) if contact is not None and self.dynamic_bodies else None
+        self.contact_forces = []
+        self.contact_load = np.zeros((len(self.boundary.parts) if self.boundary else 0, 3))
         if self.boundary:
             self.boundary.set_time(0.0)
         self.update_neighbours()
@@ -121,6 +129,8 @@ class Model:
             data["p_wall"] = self.p_wall
         data.update({f"precond_{k}": v for k, v in self.preconditioners.state().items()})
         data.update({f"coupling_{k}": v for k, v in self.coupling.state().items()})
+        if self.contacts:
+            data.update({f"contact_{k}": v for k, v in self.contacts.state().items()})
         return data
 
     def restore(self, data: dict):
@@ -142,6 +152,8 @@ class Model:
         self.reset_caches()
         self.preconditioners.restore({k[len("precond_"):]: v for k, v in data.items() if k.startswith("precond_")})
         self.coupling.restore({k[len("coupling_"):]: v for k, v in data.items() if k.startswith("coupling_")})
+        if self.contacts and "contact_pairs" in data:
+            self.contacts.restore({k[len("contact_"):]: v for k, v in data.items() if k.startswith("contact_")})
         self.update_neighbours()
 
     # -- pieces of the step, each one equation -------------------------------------------
@@ -252,8 +264,9 @@ class Model:
             x0 = P.p[poisson.unknown]
             if coupled:
                 wall = coupling.WallPressure(B, self.wpairs, self.ghosts.G_p, P.rho, P.m, self.dynamic_bodies, c.normal_torque)
-                viscous = self.part_forces_from(self.reaction, self.reaction_viscous)
-                p, report = self.coupling.solve(poisson, system.b, x0, offset, wall, viscous, c.g, c.rho0)
+                # the forces known before the solve: the viscous reactions and the contacts
+                known = self.with_contact(self.part_forces_from(self.reaction, self.reaction_viscous))
+                p, report = self.coupling.solve(poisson, system.b, x0, offset, wall, known, c.g, c.rho0)
             else:
                 p, report = poisson.solve(system.b, x0)
             self.preconditioners.report(report.iterations)
@@ -339,18 +352,49 @@ class Model:
         """(36)-(37) for each part from the given reactions (bodies.forces.part_forces)."""
         return part_forces(self.boundary, reaction, viscous, {b.part for b in self.dynamic_bodies}, self.c.normal_torque)
 
+    def touch(self, dt):
+        """The contact forces of this step's configuration (bodies.contact) and their load per part."""
+        self.contact_forces = self.contacts.forces(self.boundary.parts, self.dynamic_bodies, dt)
+        self.contact_load = contact_totals(self.contact_forces, len(self.boundary.parts))
+
+    def with_contact(self, forces):
+        """(fx, fy, M) per part with this step's contact load added."""
+        if not self.contacts:
+            return forces
+        return [tuple(np.add(f, self.contact_load[k])) for k, f in enumerate(forces)]
+
     def advance_bodies(self, dt):
-        """(31)-(32) by Euler's method with this step's force and moment (36)-(37)."""
+        """(31)-(32) by Euler's method with this step's force and moment (36)-(37), and the contacts'."""
+        loads = self.with_contact(self.forces)
         for body in self.dynamic_bodies:
-            fx, fy, torque = self.forces[body.part]
+            fx, fy, torque = loads[body.part]
             body.advance((fx, fy), torque, self.c.g, dt)
 
     def check_overlap(self):
         if not self.dynamic_bodies:
             return
+        parts = self.boundary.parts
+        if self.contacts:
+            for f in self.contact_forces:  # a contact too soft for its impact lets a body through
+                body = next(b for b in self.dynamic_bodies if b.part == f.body)
+                if f.overlap > DEEPEST_CONTACT * np.sqrt(body.props.area):
+                    raise RunFailure(f"body '{parts[f.body].name}' has gone {f.overlap:.3g} m into '{parts[f.other].name}': "
+                                     "the contact is too soft for this impact (lower contact.steps or time.dt)")
+            return
         hit = overlapping(self.boundary)
         if hit:
-            raise RunFailure(f"body '{hit[0]}' overlaps '{hit[1]}' (contact is not modelled)")
+            raise RunFailure(f"body '{hit[0]}' overlaps '{hit[1]}' (contact.enabled is false)")
+
+    def dry_step(self, dt) -> StepReport:
+        """A step without fluid: the bodies under gravity and their contacts."""
+        with self._phase("bodies"):
+            self.forces = [(0.0, 0.0, 0.0)] * len(self.boundary.parts)
+            self.advance_bodies(dt)
+            self.time += dt
+            self.step += 1
+            self.boundary.set_time(self.time)
+            self.check_overlap()
+        return StepReport(phases=dict(self._timer), poisson=PoissonSolve(0, 0.0, True))
 
     # -- the step -----------------------------------------------------------------------
     def advance(self, dt) -> StepReport:
@@ -360,6 +404,11 @@ class Model:
         self.reaction_viscous[:] = 0.0
         for body in self.dynamic_bodies:
             body.hold(self.time)
+        if self.contacts:
+            with self._phase("bodies"):
+                self.touch(dt)
+        if self.particles.n == 0 and self.boundary:
+            return self.dry_step(dt)
         with self._phase("predictor"):
             u_star = self.predictor(dt)  # (3)
             rhs = self.poisson_rhs(u_star, dt)  # (4) right-hand side

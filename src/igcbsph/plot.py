@@ -20,6 +20,7 @@ HISTORIES = {  # figure: (table of the Results, [(column, axis label)])
     "bodies.png": ("bodies", [("x", "x [m]"), ("y", "y [m]"), ("theta", "theta [rad]")]),
     "body_forces.png": ("bodies", [("fx", "fx [N/m]"), ("fy", "fy [N/m]"), ("torque", "torque [N m/m]")]),
     "walls.png": ("walls", [("fx", "fx [N/m]"), ("fy", "fy [N/m]"), ("torque", "torque [N m/m]")]),
+    "contacts.png": ("contacts", [("fx", "fx [N/m]"), ("fy", "fy [N/m]"), ("torque", "torque [N m/m]")]),
     "probes.png": ("probes", [("p", "p [Pa]"), ("y", "y [m] (gauge: surface)")]),
 }
 DPI = 150
@@ -165,7 +166,10 @@ def history_figure(table: dict[str, dict[str, np.ndarray]], columns: list[tuple[
     axes = fig.subplots(len(columns), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (col, label) in zip(axes, columns):
         for name, rows in table.items():
-            ax.plot(rows["time"], rows[col], lw=1.0, label=name)
+            # a table with steps missing (a contact's: only while the pair touches) is drawn with
+            # its gaps, not joined across them
+            gap = np.flatnonzero(np.diff(rows["step"]) > 1) + 1
+            ax.plot(np.insert(rows["time"], gap, np.nan), np.insert(rows[col], gap, np.nan), lw=1.0, label=name)
         ax.set_ylabel(label)
         ax.ticklabel_format(axis="y", useOffset=False)  # positions read as they are, not as offsets
         ax.grid(alpha=0.3)

@@ -12,6 +12,7 @@ from .method import IGCB, ISPH, Coupling, Kernel, Poisson, Shifting
 from .problem import (
     Body,
     Case,
+    Contact,
     Domain,
     Fluid,
     Guard,
@@ -39,9 +40,15 @@ class Config:
     igcb: IGCB
     coupling: Coupling
     guard: Guard
+    contact: Contact
     wall: tuple[Wall, ...] = key((), "a wall: a mesh of cells, fixed or moving")
     body: tuple[Body, ...] = key((), "a rigid body: a mesh of cells with a density, moved by the fluid")
     probe: tuple[Probe, ...] = key((), "a probe sampled every step into probes.csv: a point or a free-surface gauge")
+
+    def validate(self):
+        if not self.fluid.region and not self.body:
+            return "fluid: at least one [[fluid.region]] is required (a dry case, without fluid, has a [[body]])"
+        return None
 
 
 def parse_value(text: str):

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..errors import CaseError
 from .expressions import evaluate
-from .schema import each, key, non_negative, positive
+from .schema import each, in_range, key, non_negative, positive
 
 Vec2 = tuple[float, float]
 
@@ -52,7 +52,7 @@ class Fluid:
     region: tuple[Region, ...] = key((), "a region filled with fluid particles on a square lattice of spacing l0")
 
     def validate(self):
-        return None if self.region else "at least one [[fluid.region]] is required"
+        return None
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,34 @@ class Domain:
         if not (self.upper[0] > self.lower[0] and self.upper[1] > self.lower[1]):
             return "upper must exceed lower in x and y"
         return None
+
+
+@dataclass(frozen=True)
+class Contact:
+    enabled: bool = key(
+        True,
+        "bodies that touch a wall or each other are pushed apart by a spring-dashpot with friction "
+        "(bodies/contact.py); false: touching stops the run",
+    )
+    restitution: float = key(0.5, "e, rebound speed over impact speed", check=in_range(0.15, 1.0))
+    friction: float = key(0.3, "mu, Coulomb friction coefficient", check=non_negative)
+    rolling: float = key(
+        0.02,
+        "mu_r, rolling resistance: the largest couple resisting a body's rolling is mu_r R F_n, R its radius "
+        "and F_n the contact's normal force (0: a round body rolls freely)",
+        check=non_negative,
+    )
+    gap: float | None = key(
+        None,
+        "distance between surfaces at which contact begins [m], the layer of fluid it leaves; default: r_e "
+        "(closer, each surface's ghosts would land in the other's cells)",
+    )
+    steps: float = key(
+        30.0, "time steps a contact lasts: sets the stiffness from dt and the bodies' masses", check=in_range(4.0, 1.0e6)
+    )
+
+    def validate(self):
+        return None if self.gap is None or self.gap >= 0.0 else "gap must be >= 0"
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ def lattice(region, l0):
 
 def from_regions(regions, l0, rho0):
     """Particles of all regions, with their initial velocity and pressure fields; mass rho0 l0^2."""
-    xs, us, ps = [], [], []
+    xs, us, ps = [np.zeros((0, 2))], [np.zeros((0, 2))], [np.zeros(0)]  # no region: a dry case
     for k, region in enumerate(regions):
         x = lattice(region, l0)
         where = f"fluid.region[{k}]"

@@ -18,7 +18,7 @@ column, which is int64. Bad or missing files are CaseErrors naming the file.
 
 import csv
 import json
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from xml.etree.ElementTree import ParseError
 
@@ -70,14 +70,25 @@ def read_vtu(path) -> meshio.Mesh:
         raise CaseError(f"{path}: cannot be read: {exc}") from None
 
 
+def _no_points(path) -> bool:
+    """A .vtu of a run without fluid (a dry case): meshio cannot read one with no points."""
+    try:
+        with open(path, "rb") as fh:
+            return b'NumberOfPoints="0"' in fh.read(4096)
+    except OSError:
+        return False
+
+
 def read_snapshot(path, time: float) -> Snapshot:
     """The particles of one .vtu written by the run."""
+    if _no_points(path):
+        return Snapshot(float(time), np.zeros((0, 2)), **{f: np.zeros((0, 2) if f == "u" else 0) for f in POINT_DATA})
     mesh = read_vtu(path)
     data = {}
-    for field, name in POINT_DATA.items():
+    for key, name in POINT_DATA.items():
         if name not in mesh.point_data:
             raise CaseError(f"{path}: no point data '{name}'")
-        data[field] = np.asarray(mesh.point_data[name], np.float64)
+        data[key] = np.asarray(mesh.point_data[name], np.float64)
     return Snapshot(float(time), np.asarray(mesh.points[:, :2], np.float64), **data)
 
 
@@ -132,12 +143,13 @@ class Snapshots:
 # --- tables -----------------------------------------------------------------------------------
 
 
-def read_table(path, key: str, needed=()) -> dict[str, dict[str, np.ndarray]]:
+def read_table(path, key: str, needed=(), also=None) -> dict[str, dict[str, np.ndarray]]:
     """A per-step CSV table as {name: {column: values}}, grouped by the column `key` in order seen.
 
     An empty value is NaN. A last line without its newline is a row the run was writing (or was
     cut short by a crash) and is left out; any other row of the wrong length or with a value
-    that is not a number is an error naming the file and line.
+    that is not a number is an error naming the file and line. also: a second name column,
+    joined to the key's as 'key / also' (contacts.csv: the body and what it touches).
     """
     path = Path(path)
     try:
@@ -153,26 +165,28 @@ def read_table(path, key: str, needed=()) -> dict[str, dict[str, np.ndarray]]:
     elif lines:
         lines.pop()  # a row still being written
     rows = list(csv.reader(lines))
-    for col in (key, "time", *needed):
+    for col in (key, "time", *needed, *([also] if also else [])):
         if not rows or col not in rows[0]:
             raise CaseError(f"{path}: no column '{col}' in its header")
     header, k = rows[0], rows[0].index(key)
-    columns = [c for c in header if c != key]
+    k2 = header.index(also) if also else -1
+    columns = [c for c in header if c not in (key, also)]
     groups: dict[str, list] = {}
     for line, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise CaseError(f"{path}: line {line}: {len(row)} values, the header has {len(header)}")
         try:
-            values = [float(v) if v else np.nan for i, v in enumerate(row) if i != k]
+            values = [float(v) if v else np.nan for i, v in enumerate(row) if i not in (k, k2)]
         except ValueError:
             raise CaseError(f"{path}: line {line}: a value is not a number") from None
-        groups.setdefault(row[k], []).append(values)
+        groups.setdefault(row[k] if k2 < 0 else f"{row[k]} / {row[k2]}", []).append(values)
     return {name: dict(zip(columns, np.array(v, np.float64).T)) for name, v in groups.items()}
 
 
 @dataclass
 class WallTable:
-    """walls.csv, one wall: the fluid's force on it and torque about its reference point, per step."""
+    """walls.csv, one wall: the force of the fluid and of the bodies touching it, and its torque
+    about the reference point, per step."""
 
     step: np.ndarray
     time: np.ndarray  # [s]
@@ -199,6 +213,18 @@ class BodyTable:
 
 
 @dataclass
+class ContactTable:
+    """contacts.csv, one pair 'body / other': the contact force on the body from the other and
+    its moment about the body's centroid, at the steps they touch."""
+
+    step: np.ndarray
+    time: np.ndarray  # [s]
+    fx: np.ndarray  # [N/m]
+    fy: np.ndarray
+    torque: np.ndarray  # [N m/m]
+
+
+@dataclass
 class ProbeTable:
     """probes.csv, one probe: where it sampled (a gauge: the surface on its line) and what, per step."""
 
@@ -211,13 +237,13 @@ class ProbeTable:
     uy: np.ndarray
 
 
-def read_tables(path, key: str, kind) -> dict:
+def read_tables(path, key: str, kind, also=None) -> dict:
     """{name: kind} from OUT/*.csv; {} where the file is absent."""
     path = Path(path)
     if not path.is_file():
         return {}
     names = [f.name for f in fields(kind)]
-    groups = read_table(path, key, names)
+    groups = read_table(path, key, names, also)
     tables = {}
     for name, cols in groups.items():
         step = cols["step"]
@@ -254,6 +280,7 @@ class Results:
     walls: dict[str, WallTable]
     probes: dict[str, ProbeTable]
     run: dict
+    contacts: dict[str, ContactTable] = field(default_factory=dict)
 
 
 def read_results(out) -> Results:
@@ -268,4 +295,5 @@ def read_results(out) -> Results:
         walls=read_tables(out / "walls.csv", "wall", WallTable),
         probes=read_tables(out / "probes.csv", "probe", ProbeTable),
         run=read_run(out),
+        contacts=read_tables(out / "contacts.csv", "body", ContactTable, also="other"),
     )

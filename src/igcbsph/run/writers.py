@@ -40,6 +40,10 @@ class Writers:
         )
         self.probes = probes
         self.probes_csv = table("probes.csv", ["step", "time", "probe", "x", "y", "p", "ux", "uy"], probes)
+        # one row per touching pair and step: the force on body from other, its moment about
+        # the body's centroid
+        self.contacts_csv = table("contacts.csv", ["step", "time", "body", "other", "fx", "fy", "torque"],
+                                  model.contacts is not None)
 
     def snapshot(self, model, particles, t):
         self.particles_only(particles, t)
@@ -81,14 +85,19 @@ class Writers:
     def rows(self, model):
         """One row per wall, per body and per probe for the step just taken."""
         k, t = model.step, model.time
+        loads = model.with_contact(model.forces)  # a wall's load: the fluid's and the contacts' reactions
         for w in self.wall_parts:
-            fx, fy, tq = model.forces[w]
+            fx, fy, tq = loads[w]
             self.walls_csv.row([k, t, model.boundary.parts[w].name, fx, fy, tq])
         for b in self.body_list:
             fx, fy, tq = model.forces[b.part]
             s = model.boundary.parts[b.part].state
             x = b.props.centroid + s.c
             self.bodies_csv.row([k, t, b.name, x[0], x[1], s.theta, s.v[0], s.v[1], s.omega, fx, fy, tq])
+        if self.contacts_csv:
+            parts = model.boundary.parts
+            for c in model.contact_forces:
+                self.contacts_csv.row([k, t, parts[c.body].name, parts[c.other].name, c.force[0], c.force[1], c.torque])
         self.probe_rows(model)
 
     def probe_rows(self, model):
@@ -97,6 +106,6 @@ class Writers:
                 self.probes_csv.row([model.step, model.time, *row])
 
     def flush(self, sync=False):
-        for log in (self.walls_csv, self.bodies_csv, self.probes_csv):
+        for log in (self.walls_csv, self.bodies_csv, self.probes_csv, self.contacts_csv):
             if log:
                 log.flush(sync)

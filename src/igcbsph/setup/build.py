@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..bodies.contact import ContactSettings
 from ..errors import CaseError
 from ..fluid.kernels import KERNEL_IDS, lattice_distances, lattice_sum, smoothing_length
 from ..fluid.neighbours import Box
@@ -43,7 +44,7 @@ def build_model(cfg, relaxation=True) -> Model:
         hit = covered(particles.x, wall_parts, c.l0) | covered(particles.x, body_parts, c.l0, margin=0.0)
         removed = int(hit.sum())
         particles = particles.subset(~hit)
-        if particles.n == 0:
+        if particles.n == 0 and len(lattice_x):
             raise CaseError("every fluid particle lies inside a wall or body: check fluid.region against them")
     boundary = assemble(parts, c.r_e) if parts else None
     if boundary is not None and bodies:
@@ -53,7 +54,7 @@ def build_model(cfg, relaxation=True) -> Model:
     filled = c.beta > 0.0 and fills_container(particles.x, parts, c.box, c.l0)
     if filled:
         c = replace(c, beta=0.0, surface_neighbours=0.0)  # no free surface anywhere
-    model = Model(particles, c, solver_settings(cfg.poisson), boundary, bodies)
+    model = Model(particles, c, solver_settings(cfg.poisson), boundary, bodies, contact_settings(cfg.contact, c.r_e))
     model.fills_container = filled
     if relaxation and boundary is not None and cfg.fluid.relaxation_steps > 0 and removed > 0:
         frozen = free_surface_of_lattice(lattice_x, lattice_m, boundary, c)[~hit]
@@ -99,6 +100,14 @@ def constants_from(cfg) -> Constants:
         implicit_bodies=cfg.coupling.scheme == "implicit",
         normal_torque=cfg.coupling.torque == "normal",
     )
+
+
+def contact_settings(contact, r_e) -> ContactSettings | None:
+    """The [contact] table as bodies.contact takes it; None where contact is off."""
+    if not contact.enabled:
+        return None
+    gap = r_e if contact.gap is None else contact.gap
+    return ContactSettings(contact.restitution, contact.friction, gap, contact.steps, rolling=contact.rolling)
 
 
 def solver_settings(poisson) -> SolverSettings:
