@@ -116,3 +116,18 @@ def test_a_dense_disk_sinks_and_rests_on_the_floor_carrying_its_weight_less_its_
     assert moved < 0.25 * case.fluid.spacing
     assert disk.y[-1] < case.body[0].mesh.center[1] - 0.05
     assert particles_inside_parts(model) == 0
+
+
+def test_a_run_resumed_mid_slide_is_the_run_straight_through(tmp_path):
+    """dry_friction stopped at 0.1 s while the box slides (its tangential spring loaded) and
+    resumed to 0.2 s writes the same bodies.csv and contacts.csv, byte for byte, as the run
+    straight to 0.2 s: the checkpoint keeps the contacts' springs."""
+    from igcbsph import cli
+
+    case = str(igcbsph.example("dry_friction.toml"))
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    assert cli.main(["run", case, "--out", str(straight), "--quiet", "--set", "time.end=0.2"]) == 0
+    assert cli.main(["run", case, "--out", str(split), "--quiet", "--set", "time.end=0.1"]) == 0
+    assert cli.main(["run", case, "--resume", str(split), "--quiet", "--set", "time.end=0.2"]) == 0
+    for name in ("bodies.csv", "contacts.csv", "walls.csv"):
+        assert (straight / name).read_bytes() == (split / name).read_bytes(), name

@@ -8,9 +8,10 @@ import os
 from importlib import resources
 from pathlib import Path
 
-# numba's OpenMP threads otherwise spin after each parallel loop and take the core the serial
-# parts (sparse solve, Python) need (benchmarks/step_cost.py)
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# numba's OpenMP threads wait for the next parallel loop spinning, not asleep: a step runs
+# hundreds of short loops, and waking the threads for each costs more than their spinning takes
+# from the serial parts (README, Speed)
+os.environ.setdefault("OMP_WAIT_POLICY", "ACTIVE")
 # BLAS threads only slow the solver's small vector operations (norms, dots, the coupling's
 # columns) and contend with numba's for the cores: one is faster (README, Speed); this holds
 # where igcbsph is imported before numpy

@@ -375,10 +375,12 @@ class Model:
             return
         parts = self.boundary.parts
         if self.contacts:
+            gap = self.contacts.settings.gap
             for f in self.contact_forces:  # a contact too soft for its impact lets a body through
                 body = next(b for b in self.dynamic_bodies if b.part == f.body)
-                if f.overlap > DEEPEST_CONTACT * np.sqrt(body.props.area):
-                    raise RunFailure(f"body '{parts[f.body].name}' has gone {f.overlap:.3g} m into '{parts[f.other].name}': "
+                depth = f.overlap - gap  # past the other's surface, not only within the gap
+                if depth > DEEPEST_CONTACT * np.sqrt(body.props.area):
+                    raise RunFailure(f"body '{parts[f.body].name}' has gone {depth:.3g} m into '{parts[f.other].name}': "
                                      "the contact is too soft for this impact (lower contact.steps or time.dt)")
             return
         hit = overlapping(self.boundary)
