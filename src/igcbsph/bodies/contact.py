@@ -56,24 +56,22 @@ c C, the resultant's, times tangential_stiffness. Sliding, the friction is mu ti
 the spring takes hold and the body stops and stays. The spring forces are the history a
 restart keeps (state, restore).
 
-In the step. The implicit coupling solves m z = F_fluid + m g for the bodies' accelerations z
-(coupling.Coupling.solve). Contact forces depend only on the positions and velocities at the
-start of the step: call `Contacts.forces(boundary.parts, bodies, dt)` once per step, before
-the pressure solve, and add `totals(...)[body.part]` to the (fx, fy, M) per part that the
-solve takes as `forces` (the viscous reactions), so that m z = F_fluid + F_contact + m g;
-without the implicit coupling, add it to the force given to Body.advance. The moments there
-are about each part's reference point, which for a body is its centroid (setup.parts), as
-here. k grows as 1/dt^2: where dt changes, the stiffness follows it, and the tangential
-springs, kept as forces rather than displacements, do not jump. The walls' totals
-are the reactions, to report beside the fluid's force on them. The overlap check
-(walls.boundary.overlapping) should then no longer stop a run for a touching pair.
+In the step (Model.touch). The forces depend only on the positions and velocities at the
+start of the step: `Contacts.forces` runs once a step, before the pressure solve, and
+`totals(...)[body.part]` joins the forces the implicit coupling knows before it solves
+(m z = F_fluid + F_contact + m g, coupling.Coupling.solve) and the force Body.advance takes.
+The moments are about each part's reference point, a body's centroid (setup.parts). k grows as
+1/dt^2: where dt changes, the stiffness follows it, and the tangential springs, kept as forces
+rather than displacements, do not jump. The walls' totals are the reactions, booked with the
+fluid's force on them.
 
-Fluid between close surfaces (a recommendation). Give gap about l0, so that two surfaces
-stop about one particle spacing apart: a fluid particle in a thinner gap has no support, and
-the ghosts of an integration point within r_e of two surfaces mirror across the nearer one
-only. Below l0, keep-out should hold particles out of the gap (or remove them), and the
-Neumann condition (26) at integration points facing the other part within r_e should be left
-out (their ghosts would land in the other part's cells).
+Rolling resistance. A couple on the relative rotation, capped at mu_r R F_n (_rolling): a round
+body on a flat floor is neutral, and without it the water's pressure noise rolls a resting disk
+along the floor.
+
+Fluid between close surfaces. The case's default gap is r_e: closer, the ghosts of an
+integration point of one surface land in the other's cells, and the pressure of the layer
+between them is not carried (docs/method.md, 8.5).
 """
 
 import functools
