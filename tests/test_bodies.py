@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from helpers import example_model, particles_inside_parts
+from helpers import example_model, momentum, particles_inside_parts
 from igcbsph.bodies.rigid import mass_properties
 from igcbsph.walls.meshes import box, disk
 
@@ -68,14 +68,6 @@ def test_set_up_removes_what_a_body_or_a_wall_covers(example, is_body):
         near = ~inside & (d < 0.5 * l0)
         assert near.sum() > 0  # the rule matters here: these stay, and relaxation moves them off
     assert particles_inside_parts(model) == 0
-
-
-def momentum(model):
-    P = model.particles
-    total = (P.m[:, None] * P.u).sum(axis=0)
-    for b in model.dynamic_bodies:
-        total = total + b.mass * b.v
-    return total
 
 
 @pytest.fixture(scope="module")
