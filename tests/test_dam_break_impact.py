@@ -1,5 +1,5 @@
 """Dam break against a wall at water's viscosity: the pressure 0.2 H up the far wall against
-Buchner's measurement (tests/data/buchner2002_p1.csv, with its source).
+Buchner's measurement (igcbsph/verify/reference/buchner2002_p1.csv, with its source).
 
 The example (dam_break_impact.toml) runs at H/40 to T = t sqrt(g / H) = 5. Its probe P1 is
 sampled every step; the signal compared is its running mean over 0.1 in T (49 steps), since a
@@ -11,15 +11,14 @@ single step's ISPH pressure at a wall swings by up to 0.4 rho g H from one step 
 """
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from helpers import example_model
 from igcbsph.run.probes import Probes
+from igcbsph.verify.reference import table
 
-DATA = Path(__file__).resolve().parent / "data" / "buchner2002_p1.csv"
 H, G, RHO = 0.6, 9.81, 1000.0  # the example's column height, gravity, density
 L0, DT = H / 40, 5.0e-4
 PLATEAU = (3.5, 5.0)  # T
@@ -28,8 +27,8 @@ PLATEAU_TOL, IMPACT_TOL = 0.15, 0.05
 
 
 def measured():
-    T, P = np.loadtxt(DATA, delimiter=",", comments="#").T
-    return T, P
+    data = table("buchner2002_p1.csv")
+    return data["T"], data["P"]
 
 
 def plateau(T, P):

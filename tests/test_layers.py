@@ -2,8 +2,8 @@
 
 The layers, bottom to top: the errors, the case file, the fluid, the walls, the pressure
 system, the bodies, the model's step, the set-up, the driver and its writers, then the
-figures and the command line. A module may import from its own subpackage and from layers
-below it. An import of the package inside a function hides an upward import from a reader (and
+figures, the verification cases and the command line. A module may import from its own
+subpackage and from layers below it. An import of the package inside a function hides an upward import from a reader (and
 a cycle from Python until it runs); only the command line and the package's API do it, so that
 `igcbsph defaults` and the error paths start without loading the numerics (numba). Third-party
 imports inside a function (the figures' matplotlib, an optional dependency) are allowed.
@@ -14,7 +14,7 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "igcbsph"
 LAZY_ALLOWED = {"cli", ""}  # the command line and the package's __init__ (see above)
-LAYERS = ["errors", "config", "fluid", "walls", "pressure", "bodies", "model", "setup", "run", "plot", "cli"]
+LAYERS = ["errors", "config", "fluid", "walls", "pressure", "bodies", "model", "setup", "run", "plot", "verify", "cli"]
 
 
 def layer_of(module):

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from helpers import example_model
+from igcbsph.verify.reference import elliptical_drop as drop_axes
 
 
 @pytest.mark.slow
@@ -25,17 +25,6 @@ def test_taylor_green_decay_rate():
         speed.append(np.linalg.norm(model.particles.u, axis=1).max())
     rate = -np.polyfit(t, np.log(speed), 1)[0]
     assert rate == pytest.approx(8 * np.pi**2 / 100, rel=0.03)
-
-
-def drop_axes(t_end, a0=100.0):
-    """Monaghan (1994): u = A x, v = -A y, A' = A^2 (b^2 - a^2)/(a^2 + b^2), a' = A a, b' = -A b."""
-
-    def rhs(_, s):
-        A, a, b = s
-        return [A * A * (b * b - a * a) / (a * a + b * b), A * a, -A * b]
-
-    sol = solve_ivp(rhs, [0.0, t_end], [-a0, 1.0, 1.0], rtol=1e-11, atol=1e-12)
-    return sol.y[1, -1], sol.y[2, -1]
 
 
 def test_elliptical_drop_semi_major_axis():

@@ -18,6 +18,8 @@ import pytest
 from igcbsph import config
 from igcbsph.fluid.kernels import w
 from igcbsph.setup.build import build_model
+from igcbsph.verify.cases import MAX_SHIFT, fitted_shift
+from igcbsph.verify.reference import couette, poiseuille
 from igcbsph.walls.surface import inside
 from reference_data import GHIA_RE100_U, GHIA_RE100_V, MARTIN_MOYCE_N2_2
 
@@ -69,34 +71,16 @@ def gap(cfg):
     return top.lower[1] - (bottom.lower[1] + bottom.size[1])
 
 
-def couette_exact(y, t, U, L, nu, terms=400):
-    u = U * y / L
-    if t == math.inf:
-        return u
-    for n in range(1, terms + 1):
-        u = u + 2.0 * U * (-1) ** n / (n * math.pi) * np.sin(n * math.pi * y / L) * math.exp(-nu * (n * math.pi / L) ** 2 * t)
-    return u
-
-
-def poiseuille_exact(y, t, F, L, nu, terms=400):
-    u = F / (2.0 * nu) * y * (L - y)
-    if t == math.inf:
-        return u
-    for n in range(1, terms + 1, 2):
-        u = u - 4.0 * F * L**2 / (nu * (n * math.pi) ** 3) * np.sin(n * math.pi * y / L) * math.exp(-nu * (n * math.pi / L) ** 2 * t)
-    return u
-
-
 def channel_errors(name, l0, dt):
     """Max |u_x - u_exact| / u_max over the particles at the start-up times and at steady state."""
     cfg, model = example(name, f"fluid.spacing={l0}", f"time.dt={dt}")
     nu, L = cfg.fluid.viscosity, gap(cfg)
     if name == "couette.toml":
         U = cfg.wall[1].motion.surface_velocity[0]
-        exact, scale = (lambda y, t: couette_exact(y, t, U, L, nu)), U
+        exact, scale = (lambda y, t: couette(y, t, U, L, nu)), U
     else:
         F = cfg.physics.gravity[0]
-        exact, scale = (lambda y, t: poiseuille_exact(y, t, F, L, nu)), F * L**2 / (8.0 * nu)
+        exact, scale = (lambda y, t: poiseuille(y, t, F, L, nu)), F * L**2 / (8.0 * nu)
     errors = []
     for k, tau in enumerate(STARTUP + (STEADY,)):
         advance_to(model, tau * L**2 / nu, dt)
@@ -179,21 +163,11 @@ def test_cavity_centreline_velocities_match_ghia():
 
 # ============================================================ dam break, n^2 = 2
 A, G = 0.1, 9.8  # column width [m] (dam_break.toml), gravity
-MAX_SHIFT = 0.3  # T: the most the fitted time shift may be (the release of the gate took a moment)
 DAM_RUNS = ((0.005, 5.0e-4), (0.0025, 2.5e-4), (0.00125, 1.25e-4))  # (l0, dt): a/20, a/40 (the example), a/80
 DAM_WINDOW = (0.8, 3.0)  # T range of the comparison
 DAM_REF = MARTIN_MOYCE_N2_2[(MARTIN_MOYCE_N2_2[:, 0] >= DAM_WINDOW[0]) & (MARTIN_MOYCE_N2_2[:, 0] <= DAM_WINDOW[1])]
 DAM_TOL = 0.10
 DAM_REGRESSION = 0.04  # the front errors measured on the defaults are 0.020, 0.026 and 0.018
-
-
-def fitted_shift(T, Z, ref):
-    """The time shift s (in T) that fits Z(T - s) to the measurement by least squares, searched
-    over 0 <= s <= 2 MAX_SHIFT on a grid of 0.001, and the relative errors there."""
-    shifts = np.arange(0.0, 2.0 * MAX_SHIFT + 1e-9, 0.001)
-    rel = np.array([np.interp(ref[:, 0] - s, T, Z) / ref[:, 1] - 1.0 for s in shifts])
-    best = int(np.argmin(np.sum(rel * rel, axis=1)))
-    return float(shifts[best]), rel[best]
 
 
 def dam_break(l0, dt):

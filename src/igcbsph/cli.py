@@ -1,4 +1,4 @@
-"""The command line: igcbsph run | check | defaults. Errors reach the user as one line."""
+"""The command line: igcbsph run | check | defaults | plot | verify. Errors reach the user as one line."""
 
 import argparse
 import shlex
@@ -33,6 +33,13 @@ def parser():
     plot.add_argument("--times", type=float, nargs="+", metavar="T", help="snapshot times [s] (default: four, 0.5 s apart)")
     plot.add_argument("--movie", metavar="FILE", help="also write an animation (.mp4 or .gif)")
     plot.add_argument("--dest", metavar="DIR", help="folder for the figures (default: OUT/figures)")
+    verify = sub.add_parser("verify", help="run the verification cases against their references and write REPORT.md")
+    verify.add_argument("--quick", action="store_true", help="coarse resolution: a few minutes")
+    verify.add_argument("--only", nargs="+", metavar="NAME", help="these cases only (default: all)")
+    verify.add_argument("--out", default="verification", help="folder of the report and its runs (default: verification)")
+    verify.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="cases run at once, each on one thread (default 1: one case at a time on every thread)")
+    verify.add_argument("--list", action="store_true", help="list the cases and exit")
     return ap
 
 
@@ -46,6 +53,8 @@ def main(argv=None):
             return cmd_check(args)
         if args.command == "plot":
             return cmd_plot(args)
+        if args.command == "verify":
+            return cmd_verify(args)
         return cmd_run(args)
     except CaseError as exc:
         print(f"igcbsph: error: {exc}", file=sys.stderr)
@@ -94,6 +103,31 @@ def cmd_plot(args):
     for path in make_figures(Path(args.out), times=args.times, movie=args.movie, dest=args.dest and Path(args.dest)):
         print(path)
     return 0
+
+
+def cmd_verify(args):
+    from . import plot
+
+    plot._require_matplotlib()
+    from . import verify
+    from .verify.cases import CASES
+
+    if args.list:
+        for name, spec in CASES.items():
+            print(f"{name:<22} {spec.title}")
+        return 0
+    names = args.only or list(CASES)
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        raise CaseError(f"verify --only: no case {', '.join(unknown)} (there are: {', '.join(CASES)})")
+    if args.jobs < 1:
+        raise CaseError(f"verify --jobs {args.jobs}: must be at least 1")
+    level = "quick" if args.quick else "full"
+    print(f"igcbsph {__version__} verify: {len(names)} case(s) at the {level} level -> {args.out}", flush=True)
+    outcomes = verify.run(names, args.quick, Path(args.out), jobs=args.jobs, stream=sys.stdout)
+    passed = sum(o.passed for o in outcomes)
+    print(f"{passed} of {len(outcomes)} cases pass; report: {Path(args.out) / 'REPORT.md'}")
+    return 0 if passed == len(outcomes) else 1
 
 
 def cmd_run(args):

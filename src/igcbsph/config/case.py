@@ -22,7 +22,7 @@ from .problem import (
     Time,
     Wall,
 )
-from .schema import build, commented, key
+from .schema import _toml_value, build, commented, key
 
 
 @dataclass(frozen=True)
@@ -117,6 +117,22 @@ def load(source, overrides=()) -> Config:
                 # mesh files are named relative to the case file
                 mesh["file"] = str((path.parent / mesh["file"]).resolve())
     return build(Config, table, f"{path}:")
+
+
+def dumps(table: dict, prefix: str = "") -> str:
+    """A case table (as tomllib reads one) written back as TOML: keys first, then sub-tables,
+    then arrays of tables, each entry's sub-tables after its keys."""
+    def is_tables(v):
+        return isinstance(v, list) and v and all(isinstance(x, dict) for x in v)
+
+    lines = [f"{k} = {_toml_value(_toml_like(v))}" for k, v in table.items() if not isinstance(v, dict) and not is_tables(v)]
+    for k, v in table.items():
+        if isinstance(v, dict):
+            lines += ["", f"[{prefix}{k}]", dumps(v, f"{prefix}{k}.")]
+        elif is_tables(v):
+            for entry in v:
+                lines += ["", f"[[{prefix}{k}]]", dumps(entry, f"{prefix}{k}.")]
+    return "\n".join(line for line in lines if line is not None).strip("\n") + ("\n" if not prefix else "")
 
 
 def _toml_like(v):

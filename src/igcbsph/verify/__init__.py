@@ -1,0 +1,85 @@
+"""`igcbsph verify`: every verification case run, compared with its reference, and reported.
+
+A case is a function of a Context (cases.py): it runs one or more packaged examples through
+ctx.simulate, measures, and records checks (a value against the bound of the level it ran at,
+quick or full), figures and convergence studies (core.py). run() runs the chosen cases, one
+line each, and report.write() turns their outcomes into REPORT.md.
+"""
+
+import json
+import multiprocessing
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from pathlib import Path
+
+from ..errors import CaseError, RunFailure
+from . import report
+from .cases import CASES
+from .core import Check, Context, Convergence, Outcome
+
+__all__ = ["CASES", "Check", "Context", "Convergence", "Outcome", "run", "run_case"]
+
+
+def run_case(name, level, work):
+    """One case to its outcome; a case that fails to run is an outcome with its error."""
+    spec = CASES[name]
+    outcome = Outcome(name, spec.title, spec.reference, level, known_failure=spec.known_failure)
+    t0 = time.perf_counter()
+    try:
+        spec.function(Context(outcome, work))
+    except (RunFailure, CaseError) as exc:
+        outcome.error = str(exc)
+    except Exception as exc:  # a case that breaks is reported as failed, with where it broke
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        outcome.error = f"{type(exc).__name__}: {exc} ({Path(where.filename).name}:{where.lineno})"
+    outcome.wall_time = time.perf_counter() - t0
+    save_outcome(outcome, work)
+    return outcome
+
+
+def _worker(args):
+    import numba
+
+    numba.set_num_threads(1)
+    return run_case(*args)
+
+
+def save_outcome(outcome, work):
+    folder = Path(work) / "results"
+    folder.mkdir(parents=True, exist_ok=True)
+    data = asdict(outcome)
+    data["runs"] = [{**vars(r), "case_file": str(r.case_file), "out": str(r.out)} for r in outcome.runs]
+    (folder / f"{outcome.name}.json").write_text(json.dumps(data, indent=1))
+
+
+def run(names, quick, out, jobs=1, stream=None):
+    """Run the cases `names` at the quick or full level into folder out, print one line per case
+    and write out/REPORT.md; return the outcomes in the order of `names`."""
+    level = "quick" if quick else "full"
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    outcomes = {}
+
+    def show(o):
+        outcomes[o.name] = o
+        if stream is not None:
+            state = "pass" if o.passed else ("FAIL (known)" if o.known_failure and not o.error else "FAIL")
+            extra = f": {o.error}" if o.error else ""
+            print(f"{o.name:<22} {state:<12} {len(o.runs):>2} run(s) {o.wall_time:8.1f} s{extra}", file=stream, flush=True)
+
+    if jobs > 1 and len(names) > 1:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            longest_first = sorted(names, key=lambda n: -CASES[n].minutes)
+            futures = [pool.submit(_worker, (n, level, out)) for n in longest_first]
+            for f in as_completed(futures):
+                show(f.result())
+    else:
+        for n in names:
+            show(run_case(n, level, out))
+    ordered = [outcomes[n] for n in names]
+    report.write(out, ordered, level, time.perf_counter() - t0, jobs)
+    return ordered

@@ -1,0 +1,136 @@
+"""igcbsph verify: its reference data, analytic solutions, case files, report and exit code, and
+the whole --quick run (slow), whose cases must each pass against their references but the one
+expected to fail on the current defaults."""
+
+import json
+import math
+import tomllib
+from importlib import resources
+
+import numpy as np
+import pytest
+from helpers import igcbsph
+
+from igcbsph import config, example
+from igcbsph.config.case import dumps
+from igcbsph.verify import Check, Outcome, report
+from igcbsph.verify import reference as ref
+from igcbsph.verify.cases import CASES
+from igcbsph.verify.runner import case_file
+
+REFERENCE_FILES = sorted(p.name for p in (resources.files("igcbsph.verify") / "reference").iterdir() if p.name.endswith(".csv"))
+
+
+@pytest.mark.parametrize("name", REFERENCE_FILES)
+def test_every_reference_file_names_its_source_and_units(name):
+    t = ref.table(name)
+    assert len(t.source) > 40 and ("(19" in t.source or "(20" in t.source), f"{name}: the source line names no year"
+    assert t.units
+    assert all(len(v) >= 6 and np.all(np.isfinite(v)) for v in t.columns.values())
+
+
+def test_ghia_tables_hold_the_published_extremes():
+    """Re = 100: the u minimum -0.21090 at y = 0.4531, the v extremes 0.17527 at x = 0.2344 and
+    -0.24533 at x = 0.8047, and the no-slip ends (Ghia et al. 1982, Tables I and II)."""
+    u, v = ref.table("ghia1982_re100_u.csv"), ref.table("ghia1982_re100_v.csv")
+    assert u["u"].min() == -0.21090 and u["y"][np.argmin(u["u"])] == 0.4531
+    assert v["v"].max() == 0.17527 and v["x"][np.argmax(v["v"])] == 0.2344
+    assert v["v"].min() == -0.24533 and v["x"][np.argmin(v["v"])] == 0.8047
+    assert u["u"][u["y"] == 1.0] == 1.0 and u["u"][u["y"] == 0.0] == 0.0
+
+
+def test_archimedes_draft_of_a_disk():
+    """Half the density floats half under (d = R); a segment of depth d holds 0.8 of the area
+    at the paper's 800 kg/m^3 (d = 1.4919 R, the circular-segment area checked directly)."""
+    assert ref.floating_draft(1.0, 0.5) == pytest.approx(1.0, abs=1e-12)
+    d = ref.floating_draft(0.05, 0.8)
+    theta = 2 * math.acos(1 - d / 0.05)
+    assert 0.5 * 0.05**2 * (theta - math.sin(theta)) == pytest.approx(0.8 * math.pi * 0.05**2, rel=1e-12)
+    assert d / 0.05 == pytest.approx(1.4919, abs=1e-4)
+
+
+def test_channel_series_start_at_rest_and_reach_the_steady_profiles():
+    y = np.linspace(0.0, 1.0, 11)
+    assert np.abs(ref.couette(y[1:-1], 1e-6, 1.0, 1.0, 0.1)).max() < 0.01
+    assert np.abs(ref.poiseuille(y, 1e-6, 1.0, 1.0, 0.1)).max() < 1e-4
+    np.testing.assert_allclose(ref.couette(y, 50.0, 1.0, 1.0, 0.1), y, atol=1e-12)
+    np.testing.assert_allclose(ref.poiseuille(y, 50.0, 1.0, 1.0, 0.1), 5.0 * y * (1 - y), atol=1e-12)
+
+
+def test_elliptical_drop_keeps_its_area_and_stretches_along_y():
+    a, b = ref.elliptical_drop(0.0076)
+    assert a * b == pytest.approx(1.0, rel=1e-6)
+    assert 1.9 < b < 2.0 and a < 0.55
+
+
+def test_observed_order_of_a_power_law():
+    s = np.array([0.04, 0.02, 0.01])
+    assert ref.observed_order(s, 3.0 * s**1.5) == pytest.approx(1.5, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in example("cylinder_drop.toml").parent.glob("*.toml")))
+def test_every_example_round_trips_through_the_case_writer(name):
+    table = tomllib.loads(example(name).read_text())
+    assert tomllib.loads(dumps(table)) == table
+
+
+def test_a_written_case_file_is_the_case_with_its_overrides(tmp_path):
+    path = case_file(tmp_path / "c.toml", "cylinder_drop.toml", {"fluid.spacing": 0.02, "wall.0.integration_points": 4})
+    assert path.read_text().startswith("# examples/cylinder_drop.toml with --set fluid.spacing=0.02")
+    cfg = config.load(path)
+    assert cfg.fluid.spacing == 0.02 and cfg.wall[0].integration_points == 4
+    assert cfg == config.load(example("cylinder_drop.toml"), {"fluid.spacing": 0.02, "wall.0.integration_points": 4})
+
+
+def test_a_check_passes_at_its_level_bound_and_never_on_nan():
+    assert Check("e", 0.03, 0.02, 0.04, level="quick").passed
+    assert not Check("e", 0.03, 0.02, 0.04, level="full").passed
+    assert not Check("e", float("nan"), 0.02, 0.04).passed
+    o = Outcome("x", "X", "ref", "full", checks=[Check("e", 0.01, 0.02, 0.04)])
+    assert o.passed and not Outcome("x", "X", "ref", "full").passed  # a case without a check does not pass
+    o.error = "step 3: non-finite p"
+    assert not o.passed
+
+
+def test_the_report_escapes_table_pipes_and_marks_failures(tmp_path):
+    ok = Outcome("couette", "Couette", "series", "quick", checks=[Check("|u - u_exact|", 0.001, 0.02, 0.02, "%", "quick")])
+    bad = Outcome("neutral_buoyancy", "Neutral", "stays", "quick", checks=[Check("moved", 0.2, 0.1, 0.1, level="quick")],
+                  known_failure="sinks 0.26 l0")
+    text = report.write(tmp_path, [ok, bad], "quick", 1.0, 1).read_text()
+    assert "\\|u - u_exact\\|" in text and "0.1 %" in text
+    assert "**FAIL** (expected)" in text and "1 of 2 cases pass" in text
+
+
+def test_the_command_lists_the_cases_and_refuses_an_unknown_one(tmp_path):
+    r = igcbsph("verify", "--list", cwd=tmp_path)
+    assert r.returncode == 0 and all(name in r.stdout for name in CASES)
+    r = igcbsph("verify", "--only", "no_such_case", "--out", tmp_path / "v", cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no_such_case" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_one_quick_case_through_the_command(tmp_path):
+    """The cheapest case end to end: its line, exit 0, the report, figure and rerunnable case."""
+    r = igcbsph("verify", "--quick", "--only", "couette", "--out", tmp_path / "v", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert any(line.startswith("couette") and "pass" in line for line in r.stdout.splitlines())
+    text = (tmp_path / "v" / "REPORT.md").read_text()
+    assert "(cases/couette-1.toml)" in text and "figures/couette-profiles.png" in text
+    assert (tmp_path / "v" / "figures" / "couette-profiles.png").stat().st_size > 10_000
+    assert igcbsph("check", tmp_path / "v" / "cases" / "couette-1.toml", cwd=tmp_path).returncode == 0
+
+
+@pytest.mark.slow
+def test_quick_verification_passes_but_for_the_known_failure(tmp_path):
+    """igcbsph verify --quick, every case: each passes against its reference but those marked as
+    expected failures, which fail (a known failure that starts passing must be unmarked); the exit
+    code is 1 while any case fails."""
+    r = igcbsph("verify", "--quick", "--out", tmp_path, cwd=tmp_path, timeout=1800)
+    results = {p.stem: json.loads(p.read_text()) for p in (tmp_path / "results").glob("*.json")}
+    assert set(results) == set(CASES)
+    failed = {n: [c for c in o["checks"] if c["value"] > (c["quick"] if c["quick"] is not None else c["full"])] or o["error"]
+              for n, o in results.items() if o["error"] or not o["checks"]
+              or any(c["value"] > (c["quick"] if c["quick"] is not None else c["full"]) for c in o["checks"])}
+    expected = {n for n, s in CASES.items() if s.known_failure}
+    assert set(failed) == expected, f"failing: {failed}"
+    assert r.returncode == (1 if expected else 0)
+    assert len([line for line in r.stdout.splitlines() if line.split(" ")[0] in CASES]) == len(CASES)
