@@ -8,6 +8,7 @@ line each, and report.write() turns their outcomes into REPORT.md.
 
 import json
 import multiprocessing
+import os
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -50,7 +51,8 @@ def save_outcome(outcome, work):
     folder = Path(work) / "results"
     folder.mkdir(parents=True, exist_ok=True)
     data = asdict(outcome)
-    data["runs"] = [{**vars(r), "case_file": str(r.case_file), "out": str(r.out)} for r in outcome.runs]
+    data["runs"] = [{**vars(r), "case_file": os.path.relpath(r.case_file, work), "out": os.path.relpath(r.out, work)}
+                    for r in outcome.runs]  # relative to the report's folder, which may move
     (folder / f"{outcome.name}.json").write_text(json.dumps(data, indent=1))
 
 
