@@ -126,11 +126,12 @@ def test_quick_verification_passes_but_for_the_known_failure(tmp_path):
     code is 1 while any case fails."""
     r = igcbsph("verify", "--quick", "--out", tmp_path, cwd=tmp_path, timeout=1800)
     results = {p.stem: json.loads(p.read_text()) for p in (tmp_path / "results").glob("*.json")}
-    assert set(results) == set(CASES)
+    quick = {n for n, s in CASES.items() if s.quick}
+    assert set(results) == quick
     failed = {n: [c for c in o["checks"] if c["value"] > (c["quick"] if c["quick"] is not None else c["full"])] or o["error"]
               for n, o in results.items() if o["error"] or not o["checks"]
               or any(c["value"] > (c["quick"] if c["quick"] is not None else c["full"]) for c in o["checks"])}
-    expected = {n for n, s in CASES.items() if s.known_failure}
+    expected = {n for n in quick if CASES[n].known_failure}
     assert set(failed) == expected, f"failing: {failed}"
     assert r.returncode == (1 if expected else 0)
-    assert len([line for line in r.stdout.splitlines() if line.split(" ")[0] in CASES]) == len(CASES)
+    assert len([line for line in r.stdout.splitlines() if line.split(" ")[0] in quick]) == len(quick)

@@ -114,7 +114,7 @@ def cmd_verify(args):
 
     if args.list:
         for name, spec in CASES.items():
-            print(f"{name:<22} {spec.title}")
+            print(f"{name:<22} {spec.title}{'' if spec.quick else ' (full level only)'}")
         return 0
     names = args.only or list(CASES)
     unknown = [n for n in names if n not in CASES]
@@ -123,6 +123,13 @@ def cmd_verify(args):
     if args.jobs < 1:
         raise CaseError(f"verify --jobs {args.jobs}: must be at least 1")
     level = "quick" if args.quick else "full"
+    if args.quick:
+        skipped = [n for n in names if not CASES[n].quick]
+        names = [n for n in names if CASES[n].quick]
+        for n in skipped:
+            print(f"{n}: full level only, not run with --quick")
+        if not names:
+            raise CaseError(f"verify --quick: {', '.join(skipped)} run(s) at the full level only")
     print(f"igcbsph {__version__} verify: {len(names)} case(s) at the {level} level -> {args.out}", flush=True)
     outcomes = verify.run(names, args.quick, Path(args.out), jobs=args.jobs, stream=sys.stdout)
     passed = sum(o.passed for o in outcomes)

@@ -9,11 +9,14 @@ line each, and report.write() turns their outcomes into REPORT.md.
 import json
 import multiprocessing
 import os
+import threading
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
 from pathlib import Path
+
+import numba
 
 from ..errors import CaseError, RunFailure
 from . import report
@@ -41,10 +44,19 @@ def run_case(name, level, work):
 
 
 def _worker(args):
-    import numba
-
     numba.set_num_threads(1)
     return run_case(*args)
+
+
+def _exit_with(parent):
+    """A worker ends when the verify process that started it does (killed, interrupted)."""
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def save_outcome(outcome, work):
@@ -74,7 +86,7 @@ def run(names, quick, out, jobs=1, stream=None):
 
     if jobs > 1 and len(names) > 1:
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_exit_with, initargs=(os.getpid(),)) as pool:
             longest_first = sorted(names, key=lambda n: -CASES[n].minutes)
             futures = [pool.submit(_worker, (n, level, out)) for n in longest_first]
             for f in as_completed(futures):

@@ -1,7 +1,7 @@
 """The verification cases. Each runs packaged examples (through Context.simulate), measures and
-records checks against its reference: full bounds are the published or analytic tolerance the
-validation asks for; quick bounds hold the same measure at the quick level's coarser spacing
-(the report says why each is what it is)."""
+records checks against its reference, with the published or analytic tolerance the validation
+asks for as the bound at both levels; the quick level runs coarser where the bound holds there
+(the report's introduction)."""
 
 import math
 import shutil
@@ -26,14 +26,15 @@ class Spec:
     function: object
     known_failure: str = ""
     minutes: float = 1.0  # about how long the full level takes on one core (the longest start first)
+    quick: bool = True  # False: the case runs at the full level only
 
 
 CASES = {}
 
 
-def case(name, title, reference, known_failure="", minutes=1.0):
+def case(name, title, reference, known_failure="", minutes=1.0, quick=True):
     def register(function):
-        CASES[name] = Spec(title, reference, function, known_failure, minutes)
+        CASES[name] = Spec(title, reference, function, known_failure, minutes, quick)
         return function
 
     return register
@@ -62,15 +63,15 @@ def hydrostatic(ctx):
     3 l0) |p - rho g (H - y)| / (rho g H) over the snapshots of 1.5-2 s, with 1 and 4 integration
     points a cell, at nu = 1e-3 and 1e-6; the wall force against the weight. Convergence: 1 point,
     nu = 1e-3, at three spacings."""
-    l0 = ctx.spacing(0.005, 0.02)
+    l0 = ctx.pick(0.005, 0.02)
     fig, ax = plt.subplots(figsize=(5, 4))
     for n_ip in (1, 4):
         for nu in (1e-3, 1e-6):
             r = _hydrostatic_run(ctx, l0, n_ip, nu)
             tag = f"{n_ip} point(s), nu = {nu:g}"
-            ctx.check(f"mean pressure error / (rho g H), {tag}", r["error"], 0.02, ctx.scaled(0.02), "%")
-            ctx.check(f"near-wall pressure error / (rho g H), {tag}", r["near"], 0.05, ctx.scaled(0.05), "%")
-            ctx.check(f"|wall force / weight - 1|, {tag}", r["force"], 0.01, ctx.scaled(0.01), "%")
+            ctx.check(f"mean pressure error / (rho g H), {tag}", r["error"], 0.02, 0.02, "%")
+            ctx.check(f"near-wall pressure error / (rho g H), {tag}", r["near"], 0.05, 0.05, "%")
+            ctx.check(f"|wall force / weight - 1|, {tag}", r["force"], 0.01, 0.01, "%")
             ctx.check(f"particles inside the walls, {tag}", r["inside"], 0, 0)
             ax.plot(r["p"], r["y"], ".", ms=2, label=tag)
     ax.plot([0, 1], [1, 0], "k-", lw=1, label="rho g (H - y)")
@@ -116,7 +117,7 @@ def _hydrostatic_run(ctx, l0, n_ip, nu):
 def submerged_cylinder(ctx):
     """A fixed disk mesh under still water: the fluid's force on it averaged once the start-up
     wave has died down, against rho g pi R^2; its sideways part is zero by symmetry."""
-    l0, dt, end = ctx.spacing(0.005, 0.01), ctx.pick(5e-4, 1e-3), ctx.pick(2.0, 1.5)
+    l0, dt, end = ctx.pick(0.005, 0.01), ctx.pick(5e-4, 1e-3), ctx.pick(2.0, 1.5)
     sets = {"fluid.spacing": l0, "time.dt": dt, "time.end": end, "output.every": 0.5}
     cfg = ctx.case("submerged_cylinder.toml", sets)
     R = cfg.wall[1].mesh.radius
@@ -132,8 +133,8 @@ def submerged_cylinder(ctx):
     ctx.simulate(f"l0 = {l0:g} (R = {R / l0:g} l0)", "submerged_cylinder.toml", sets, each_step)
     t, f = np.array(t), np.array(f) / archimedes
     window = t >= 1.0 - 1e-9
-    ctx.check(f"|mean fy / (rho g pi R^2) - 1|, {t[window][0]:.1f}-{end:g} s", abs(f[window, 1].mean() - 1.0), 0.02, ctx.scaled(0.02), "%")
-    ctx.check("|mean fx| / (rho g pi R^2)", abs(f[window, 0].mean()), 0.01, ctx.scaled(0.01), "%")
+    ctx.check(f"|mean fy / (rho g pi R^2) - 1|, {t[window][0]:.1f}-{end:g} s", abs(f[window, 1].mean() - 1.0), 0.02, 0.02, "%")
+    ctx.check("|mean fx| / (rho g pi R^2)", abs(f[window, 0].mean()), 0.01, 0.01, "%")
     ctx.check("particles inside the cylinder or the tank", state["inside"], 0, 0)
     fig, ax = plt.subplots(figsize=(5, 3.5))
     ax.plot(t, f[:, 1], lw=0.8, label="fy")
@@ -220,8 +221,7 @@ def dam_break_impact(ctx):
     reaches half the measured plateau."""
     data = ref.table("buchner2002_p1.csv")
     Tm, Pm = data["T"], data["P"]
-    n = 0.6 / ctx.spacing(0.6 / 40, 0.6 / 20)
-    n = int(round(n))
+    n = 40
     sets = {"fluid.spacing": 0.6 / n, "time.dt": 5e-4, "output.every": 0.1}
     cfg = ctx.case("dam_break_impact.toml", sets)
     H, g, rho = 0.6, gravity(cfg), cfg.fluid.density
@@ -250,9 +250,9 @@ def dam_break_impact(ctx):
 
     measured_plateau = plateau(Tm, Pm)
     half = 0.5 * measured_plateau
-    ctx.check("|plateau / measured - 1|, 3.5 <= T <= 5", abs(plateau(T, mean) / measured_plateau - 1.0), 0.15, ctx.scaled(0.15), "%")
+    ctx.check("|plateau / measured - 1|, 3.5 <= T <= 5", abs(plateau(T, mean) / measured_plateau - 1.0), 0.15, 0.15, "%")
     ctx.check("|first rise to half the plateau / measured - 1|",
-              abs(first_crossing(T, mean, half) / first_crossing(Tm, Pm, half) - 1.0), 0.05, ctx.scaled(0.05), "%")
+              abs(first_crossing(T, mean, half) / first_crossing(Tm, Pm, half) - 1.0), 0.05, 0.05, "%")
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(T, P, color="0.8", lw=0.5, label="P1, each step")
     ax.plot(T, mean, lw=1.2, label="P1, running mean over 0.1")
@@ -388,7 +388,7 @@ def poiseuille(ctx):
 def taylor_green(ctx):
     """The periodic vortex of wavelength 1 at Re = 100 for 1 s: the decay rate of the largest
     speed fitted over the run, against 8 pi^2 / Re."""
-    l0 = ctx.spacing(0.01, 0.02)
+    l0 = ctx.pick(0.01, 0.02)
     sets = {"fluid.spacing": l0, "time.dt": 0.1 * l0}
     cfg = ctx.case("taylor_green.toml", sets)
     rate = ref.taylor_green_rate(cfg.fluid.viscosity)
@@ -401,7 +401,7 @@ def taylor_green(ctx):
     ctx.simulate(f"l0 = {l0:g}", "taylor_green.toml", sets, each_step)
     t, speed = np.array(t), np.array(speed)
     fitted = -np.polyfit(t, np.log(speed), 1)[0]
-    ctx.check("|decay rate / (8 pi^2 / Re) - 1|", abs(fitted / rate - 1.0), 0.03, ctx.scaled(0.03), "%")
+    ctx.check("|decay rate / (8 pi^2 / Re) - 1|", abs(fitted / rate - 1.0), 0.03, 0.03, "%")
     fig, ax = plt.subplots(figsize=(5, 3.5))
     ax.semilogy(t, speed / speed[0], label=f"igcbsph, l0 = {l0:g} (rate {fitted:.4f} 1/s)")
     ax.semilogy(t, np.exp(-rate * t), "k--", label=f"exp(-8 pi^2 t / Re) (rate {rate:.4f} 1/s)")
@@ -417,14 +417,14 @@ def elliptical_drop(ctx):
     """A circular drop of radius 1 m under u = A x, v = -A y (A = 100 1/s), no gravity, to
     t = 0.0076 s: the semi-major axis (the topmost and the lowest particle plus l0/2) against the
     ODE's."""
-    l0 = ctx.spacing(0.0125, 0.05)
+    l0 = ctx.pick(0.0125, 0.05)
     sets = {"fluid.spacing": l0}
     _, model = ctx.simulate(f"l0 = {l0:g}", "elliptical_drop.toml", sets)
     a, b = ref.elliptical_drop(model.time)
     x = model.particles.x
     top, bottom = x[:, 1].max() + 0.5 * l0, -x[:, 1].min() + 0.5 * l0
-    ctx.check("|top / b - 1| (semi-major axis, top)", abs(top / b - 1.0), 0.02, ctx.scaled(0.02), "%")
-    ctx.check("|bottom / b - 1| (semi-major axis, bottom)", abs(bottom / b - 1.0), 0.02, ctx.scaled(0.02), "%")
+    ctx.check("|top / b - 1| (semi-major axis, top)", abs(top / b - 1.0), 0.02, 0.02, "%")
+    ctx.check("|bottom / b - 1| (semi-major axis, bottom)", abs(bottom / b - 1.0), 0.02, 0.02, "%")
     fig, ax = plt.subplots(figsize=(4, 5))
     ax.plot(x[:, 0], x[:, 1], ".", ms=1, label=f"igcbsph, t = {model.time:.4f} s")
     s = np.linspace(0, 2 * np.pi, 200)
@@ -446,7 +446,7 @@ def cylinder_drop(ctx):
     columns of width l0 between x = 0.1 and 0.7 m and more than 3 R from the cylinder's axis, of
     the topmost particle plus l0/2 (a lattice's surface), sampled every 0.05 s. Figures: its
     trajectory and forces, and the pressure at 0.5, 1, 1.5 and 2 s as in the paper's Fig. 3."""
-    l0, dt, end, window = ctx.spacing(0.005, 0.02), ctx.pick(5e-4, 1e-3), ctx.pick(10.0, 4.0), 2.0
+    l0, dt, end, window = ctx.pick(0.005, 0.02), ctx.pick(5e-4, 1e-3), ctx.pick(10.0, 4.0), 2.0
     sets = {"fluid.spacing": l0, "time.dt": dt, "time.end": end, "output.every": 0.05}
     cfg = ctx.case("cylinder_drop.toml", sets)
     R, ratio = cfg.body[0].mesh.radius, cfg.body[0].density / cfg.fluid.density
@@ -467,8 +467,8 @@ def cylinder_drop(ctx):
 
     ctx.simulate(f"l0 = {l0:g} (R = {R / l0:g} l0)", "cylinder_drop.toml", sets, each_step)
     archimedes = ref.floating_draft(R, ratio)
-    ctx.check(f"|mean draft / Archimedes' draft - 1|, last {window:g} s", abs(np.mean(drafts) / archimedes - 1.0), 0.02, ctx.scaled(0.02), "%")
-    ctx.check(f"|mean fluid force / weight - 1|, last {window:g} s", abs(np.mean(forces) - 1.0), 0.02, ctx.scaled(0.02), "%")
+    ctx.check(f"|mean draft / Archimedes' draft - 1|, last {window:g} s", abs(np.mean(drafts) / archimedes - 1.0), 0.02, 0.02, "%")
+    ctx.check(f"|mean fluid force / weight - 1|, last {window:g} s", abs(np.mean(forces) - 1.0), 0.02, 0.02, "%")
     ctx.check("particles inside the cylinder or the tank (every 50 steps)", state["inside"], 0, 0)
     ctx.note(f"Archimedes' draft {archimedes / R:.4f} R; measured {np.mean(drafts) / R:.4f} R over the last {window:g} s.")
     _run_figures(ctx, ctx.outcome.runs[-1].out, ("snapshots.png", "bodies.png", "body_forces.png"))
@@ -638,7 +638,7 @@ def sinking_disk(ctx):
     """A disk of 2000 kg/m^3 released under water sinks and lands. Over the last second: the
     floor's contact force against its weight less its buoyancy, how far it moves; no particle
     inside it at the end."""
-    l0, dt = ctx.spacing(0.005, 0.01), ctx.pick(5e-4, 1e-3)
+    l0, dt = ctx.pick(0.005, 0.01), ctx.pick(5e-4, 1e-3)
     sets = {"fluid.spacing": l0, "time.dt": dt}
     cfg, model = ctx.simulate(f"l0 = {l0:g}", "sinking_disk.toml", sets)
     res = _results(ctx)
@@ -646,7 +646,7 @@ def sinking_disk(ctx):
     area = model.dynamic_bodies[0].mass / cfg.body[0].density
     expected = (cfg.body[0].density - cfg.fluid.density) * gravity(cfg) * area
     last_second = contact.time > contact.time[-1] - 1.0
-    ctx.check("|mean floor force over the last second / ((rho_b - rho_w) g A) - 1|", abs(contact.fy[last_second].mean() / expected - 1.0), 0.02, ctx.scaled(0.02), "%")
+    ctx.check("|mean floor force over the last second / ((rho_b - rho_w) g A) - 1|", abs(contact.fy[last_second].mean() / expected - 1.0), 0.02, 0.02, "%")
     moved = np.hypot(np.ptp(_last(disk, "x", 1.0)), np.ptp(_last(disk, "y", 1.0))) / l0
     ctx.check("movement over the last second / l0", moved, 0.25, 0.25)
     ctx.check("particles inside the disk or the tank at the end", particles_inside(model), 0, 0)
@@ -656,3 +656,65 @@ def sinking_disk(ctx):
     ax.set(xlabel="t [s]", ylabel="force / ((rho_b - rho_w) g A)", ylim=(0, 3), title=f"sinking disk, l0 = {l0:g} m")
     ax.legend(fontsize=8)
     ctx.save(fig, "force")
+
+
+@case("three_bodies", "Three bodies", "Archimedes' drafts for the two that float; (rho_b - rho_w) g A on the floor for the heavy one",
+      known_failure="the floating two still heave by more than 0.25 l0 at 8 s, and the light disk floats deeper than "
+                    "Archimedes by more than 2 % at l0 = 0.01", minutes=9, quick=False)
+def three_bodies(ctx):
+    """A disk of 500 kg/m^3, a box of 800 and a disk of 1500 dropped at staggered times into one
+    tank (examples/three_bodies.toml) float, collide and sink. Over the last second: the drafts of
+    the two that float (the mean free surface as in the paper's case, from the columns more than
+    0.15 m from every body) against Archimedes', the floor's force on the heavy disk against its
+    weight less its buoyancy, how far each moves; and the momentum balance at every step. Full
+    level only: the disks' cells are set in the case file, so a coarser fluid saves little."""
+    l0, dt = 0.01, 1e-3
+    sets = {"fluid.spacing": l0, "time.dt": dt, "output.every": 0.1}
+    cfg = ctx.case("three_bodies.toml", sets)
+    end = cfg.time.end
+    columns = [x for x in np.arange(0.5 * l0, 0.8, l0) if 0.05 <= x <= 0.75]
+    levels, residual = [], []
+
+    def step(sim):
+        change, expected, scale = audited_step(cfg, sim.model, sim.step)
+        residual.append(float(np.abs(change - expected).max() / scale))
+        model = sim.model
+        if model.time >= end - 1.0 - 1e-9 and model.step % every(0.05, dt) == 0:
+            x, y = model.particles.x[:, 0], model.particles.x[:, 1]
+            clear = [c for c in columns if all(abs(c - b.x[0]) > 0.15 for b in model.dynamic_bodies)]
+            tops = [y[np.abs(x - c) < 0.5 * l0].max() for c in clear if np.any(np.abs(x - c) < 0.5 * l0)]
+            levels.append((model.time, np.median(tops) + 0.5 * l0))
+
+    _, model = ctx.simulate(f"l0 = {l0:g}", "three_bodies.toml", sets, step=step)
+    res = _results(ctx)
+    t_level, level = np.array(levels).T
+    rho_w, g = cfg.fluid.density, gravity(cfg)
+    for spec in cfg.body:
+        b = res.bodies[spec.name]
+        last = b.time > b.time[-1] - 1.0
+        moved = np.hypot(np.ptp(b.x[last]), np.ptp(b.y[last])) / l0
+        ctx.check(f"movement over the last second / l0, {spec.name}", moved, 0.25, 0.25)
+        if spec.density < rho_w:
+            lowest = np.interp(t_level, b.time, b.y) - (spec.mesh.radius if spec.mesh.type == "disk" else 0.5 * spec.mesh.size[1])
+            if spec.mesh.type == "disk":
+                archimedes = ref.floating_draft(spec.mesh.radius, spec.density / rho_w)
+            else:
+                archimedes = spec.density / rho_w * spec.mesh.size[1]
+            ctx.check(f"|mean draft / Archimedes' draft - 1|, last second, {spec.name}",
+                      abs(np.mean(level - lowest) / archimedes - 1.0), 0.02, 0.02, "%")
+        else:
+            body = next(x for x in model.dynamic_bodies if x.name == spec.name)
+            expected = (spec.density - rho_w) * g * body.mass / spec.density
+            contact = res.contacts[f"{spec.name} / tank"]
+            on = contact.time > contact.time[-1] - 1.0
+            ctx.check(f"|mean floor force over the last second / ((rho_b - rho_w) g A) - 1|, {spec.name}",
+                      abs(contact.fy[on].mean() / expected - 1.0), 0.02, 0.02, "%")
+    ctx.check("largest relative momentum residual of a step", max(residual), 1e-10, 1e-10)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for name, b in res.bodies.items():
+        ax.plot(b.time, b.y, lw=1, label=name)
+    ax.plot(t_level, level, "k.", ms=2, label="mean free surface")
+    ax.set(xlabel="t [s]", ylabel="y [m] (centroids)", title=f"three bodies, l0 = {l0:g} m")
+    ax.legend(fontsize=8)
+    ctx.save(fig, "heights")
+    _run_figures(ctx, ctx.outcome.runs[-1].out, ("snapshots.png", "contacts.png"))

@@ -69,17 +69,6 @@ class Context:
     def pick(self, full, quick):
         return quick if self.quick else full
 
-    def spacing(self, full, quick):
-        """The case's l0 at this level; the quick level's bounds on discretisation errors are
-        the full ones times quick / full (scaled())."""
-        self.ratio = quick / full
-        return self.pick(full, quick)
-
-    def scaled(self, bound):
-        """A full-level bound on a discretisation error, at the quick level's spacing: the error
-        of a first-order method grows with l0 (the report's introduction)."""
-        return bound * getattr(self, "ratio", 1.0)
-
     def case(self, example, overrides):
         """The case a run of example with overrides will have, without running it."""
         return load(example_path(example), overrides)

@@ -68,16 +68,20 @@ def write(out, outcomes, level, wall_time, jobs):
         f"- machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, {jobs} case(s) at a time",
         f"- wall time: {wall_time / 60:.1f} min",
         f"- result: {sum(o.passed for o in outcomes)} of {len(outcomes)} cases pass",
+    ]
+    if level == "quick":
+        full_only = [n for n, spec in CASES.items() if not spec.quick]
+        lines += [f"- at the full level only, not run here: {', '.join(full_only)}"] if full_only else []
+    lines += [
         "",
         "Each check is a measured value against a bound; it passes when the value is at most the bound.",
-        "The full bounds are the tolerances the validation asks for against each reference. The quick",
-        "level runs coarser: a bound on a discretisation error there is the full bound times the ratio of",
-        "the quick spacing to the full one, the growth of the error of a first-order method (the",
-        "convergence studies below measure orders at or above one for the cases that converge, so the",
-        "scaled bound is not looser than the error expected). Bounds on exact properties (counts of",
-        "particles inside walls, the momentum balance, the dry contact cases) and on motions measured in",
-        "l0 stay as they are; a `-` marks a check made at the full level only (convergence). Every run's",
-        "case file is linked: `igcbsph run CASE_FILE` reruns it.",
+        "The bounds are the tolerances the validation asks for against each reference, the same at both",
+        "levels. The quick level runs a case coarser only where its errors there still sit within those",
+        "bounds; the convergence studies below show the errors falling with l0, so a quick pass is the",
+        "stricter test of the two at that spacing. A case whose errors do not sit within its bounds at a",
+        "cheaper spacing (the wall pressure of the dam break against a wall) runs at the full spacing at",
+        "both levels. A `-` marks a check made at the full level only (convergence). Every run's case",
+        "file is linked: `igcbsph run CASE_FILE` reruns it.",
         "",
         "## Summary",
         "",
