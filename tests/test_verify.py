@@ -135,3 +135,20 @@ def test_quick_verification_passes_but_for_the_known_failure(tmp_path):
     assert set(failed) == expected, f"failing: {failed}"
     assert r.returncode == (1 if expected else 0)
     assert len([line for line in r.stdout.splitlines() if line.split(" ")[0] in quick]) == len(quick)
+
+
+def test_a_report_rebuilt_from_the_saved_outcomes_matches_the_first(tmp_path):
+    """--report: the outcomes saved in results/*.json give the same report below its header."""
+    from igcbsph.verify import Convergence, rebuild, save_outcome
+    from igcbsph.verify.runner import Run
+
+    run = Run("L/16", tmp_path / "cases" / "couette-1.toml", tmp_path / "runs" / "couette-1", 0.0625, 320, 1600, 11.9)
+    o = Outcome("couette", "Couette", "series", "full", checks=[Check("|u - u_exact|", 0.003, 0.02, 0.02, "%")], runs=[run],
+                convergence=[Convergence("error", [0.1, 0.05, 0.025], [0.04, 0.01, 0.0025], 2.0)], wall_time=12.0)
+    save_outcome(o, tmp_path)
+    first = report.write(tmp_path, [o], "full", 12.0, 1).read_text()
+    rebuild(tmp_path)
+    again = (tmp_path / "REPORT.md").read_text()
+    cut = first.index("## Summary")
+    assert again[again.index("## Summary"):] == first[cut:]
+    assert "(cases/couette-1.toml)" in again and "observed order 2.00" in again

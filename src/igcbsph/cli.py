@@ -40,6 +40,8 @@ def parser():
     verify.add_argument("--jobs", type=int, default=1, metavar="N",
                         help="cases run at once, each on one thread (default 1: one case at a time on every thread)")
     verify.add_argument("--list", action="store_true", help="list the cases and exit")
+    verify.add_argument("--report", action="store_true",
+                        help="run nothing: write REPORT.md again from the outcomes saved in --out (after cases rerun with --only)")
     return ap
 
 
@@ -116,6 +118,10 @@ def cmd_verify(args):
         for name, spec in CASES.items():
             print(f"{name:<22} {spec.title}{'' if spec.quick else ' (full level only)'}")
         return 0
+    if args.report:
+        outcomes = verify.rebuild(Path(args.out))
+        print(f"{sum(o.passed for o in outcomes)} of {len(outcomes)} cases pass; report: {Path(args.out) / 'REPORT.md'}")
+        return 0 if all(o.passed for o in outcomes) else 1
     names = args.only or list(CASES)
     unknown = [n for n in names if n not in CASES]
     if unknown:

@@ -22,8 +22,9 @@ from ..errors import CaseError, RunFailure
 from . import report
 from .cases import CASES
 from .core import Check, Context, Convergence, Outcome
+from .runner import Run
 
-__all__ = ["CASES", "Check", "Context", "Convergence", "Outcome", "run", "run_case"]
+__all__ = ["CASES", "Check", "Context", "Convergence", "Outcome", "rebuild", "run", "run_case"]
 
 
 def run_case(name, level, work):
@@ -66,6 +67,34 @@ def save_outcome(outcome, work):
     data["runs"] = [{**vars(r), "case_file": os.path.relpath(r.case_file, work), "out": os.path.relpath(r.out, work)}
                     for r in outcome.runs]  # relative to the report's folder, which may move
     (folder / f"{outcome.name}.json").write_text(json.dumps(data, indent=1))
+
+
+def load_outcome(path):
+    """An outcome as save_outcome wrote it (paths relative to the report's folder, its parent's parent)."""
+    data = json.loads(Path(path).read_text())
+    work = Path(path).resolve().parent.parent
+    runs = [Run(**{**r, "case_file": work / r["case_file"], "out": work / r["out"]}) for r in data.pop("runs")]
+    checks = [Check(**c) for c in data.pop("checks")]
+    convergence = [Convergence(**c) for c in data.pop("convergence")]
+    return Outcome(**data, runs=runs, checks=checks, convergence=convergence)
+
+
+def rebuild(out):
+    """REPORT.md again from the outcomes saved in out/results, in the cases' order: after cases
+    were rerun one by one (--only), or to redraw the report. All must be of one level."""
+    out = Path(out)
+    saved = {p.stem: load_outcome(p) for p in sorted((out / "results").glob("*.json"))}
+    if not saved:
+        raise CaseError(f"{out / 'results'}: no saved outcomes to report")
+    unknown = sorted(set(saved) - set(CASES))
+    if unknown:
+        raise CaseError(f"{out / 'results'}: outcomes of no known case: {', '.join(unknown)}")
+    levels = {o.level for o in saved.values()}
+    if len(levels) > 1:
+        raise CaseError(f"{out / 'results'}: outcomes of both levels ({', '.join(sorted(levels))}); report one folder per level")
+    outcomes = [saved[n] for n in CASES if n in saved]
+    report.write(out, outcomes, levels.pop(), None, None)
+    return outcomes
 
 
 def run(names, quick, out, jobs=1, stream=None):

@@ -65,8 +65,10 @@ def write(out, outcomes, level, wall_time, jobs):
         f"- level: **{level}** (`igcbsph verify{' --quick' if level == 'quick' else ''}`)",
         f"- made: {datetime.datetime.now().astimezone().strftime('%Y-%m-%d %H:%M %Z')}, igcbsph {__version__}"
         + (f", commit {commit()}" if commit() else ""),
-        f"- machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, {jobs} case(s) at a time",
-        f"- wall time: {wall_time / 60:.1f} min",
+        f"- machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+        + (f", {jobs} case(s) at a time" if jobs else ""),
+        f"- wall time: {wall_time / 60:.1f} min" if wall_time is not None
+        else f"- wall time: {sum(o.wall_time for o in outcomes) / 60:.1f} min, the cases' times summed (rebuilt from the saved outcomes)",
         f"- result: {sum(o.passed for o in outcomes)} of {len(outcomes)} cases pass",
     ]
     if level == "quick":
