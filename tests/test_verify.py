@@ -152,3 +152,4 @@ def test_a_report_rebuilt_from_the_saved_outcomes_matches_the_first(tmp_path):
     cut = first.index("## Summary")
     assert again[again.index("## Summary"):] == first[cut:]
     assert "(cases/couette-1.toml)" in again and "observed order 2.00" in again
+    assert "not in this report" in again and "cylinder_drop" in again  # the cases it lacks are named

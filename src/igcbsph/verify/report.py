@@ -74,6 +74,9 @@ def write(out, outcomes, level, wall_time, jobs):
     if level == "quick":
         full_only = [n for n, spec in CASES.items() if not spec.quick]
         lines += [f"- at the full level only, not run here: {', '.join(full_only)}"] if full_only else []
+    missing = [n for n, spec in CASES.items() if (spec.quick or level == "full") and n not in {o.name for o in outcomes}]
+    if missing:
+        lines += [f"- not in this report (not run, or run with `--only` and not yet added): {', '.join(missing)}"]
     lines += [
         "",
         "Each check is a measured value against a bound; it passes when the value is at most the bound.",
