@@ -418,7 +418,7 @@ def elliptical_drop(ctx):
     t = 0.0076 s: the semi-major axis (the topmost and the lowest particle plus l0/2) against the
     ODE's."""
     l0 = ctx.pick(0.0125, 0.05)
-    sets = {"fluid.spacing": l0}
+    sets = {"fluid.spacing": l0, "time.dt": ctx.pick(2.5e-5, 5e-5)}  # the CFL limit at A = 100 1/s
     _, model = ctx.simulate(f"l0 = {l0:g}", "elliptical_drop.toml", sets)
     a, b = ref.elliptical_drop(model.time)
     x = model.particles.x
