@@ -10,6 +10,7 @@ import numpy as np
 from igcbsph import config
 from igcbsph.setup.build import build_model
 from igcbsph.verify.audit import audited_step, momentum  # noqa: F401  (the tests' shared audit)
+from igcbsph.verify.cases import particles_inside as particles_inside_parts  # noqa: F401
 from igcbsph.walls.surface import inside
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,12 +27,6 @@ def igcbsph(*args, cwd, timeout=300):
 def example_model(name, *overrides):
     cfg = config.load(EXAMPLES / name, list(overrides))
     return cfg, build_model(cfg)
-
-
-def particles_inside_parts(model):
-    """Number of fluid particles inside any wall or body cell now."""
-    B = model.boundary
-    return sum(int(inside(model.particles.x, B.part_segments(p)).sum()) for p in B.parts)
 
 
 def half_plane_lattice(l0=0.01, r_e=0.0365):

@@ -59,12 +59,13 @@ def worst(outcome):
 
 def write(out, outcomes, level, wall_time, jobs):
     out = Path(out)
+    made_at = commit()
     lines = [
         "# igcbsph verification report",
         "",
         f"- level: **{level}** (`igcbsph verify{' --quick' if level == 'quick' else ''}`)",
         f"- made: {datetime.datetime.now().astimezone().strftime('%Y-%m-%d %H:%M %Z')}, igcbsph {__version__}"
-        + (f", commit {commit()}" if commit() else ""),
+        + (f", commit {made_at}" if made_at else ""),
         f"- machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
         + (f", {jobs} case(s) at a time" if jobs else ""),
         f"- wall time: {wall_time / 60:.1f} min" if wall_time is not None
