@@ -11,7 +11,6 @@ from igcbsph import config
 from igcbsph.setup.build import build_model
 from igcbsph.verify.audit import audited_step, momentum  # noqa: F401  (the tests' shared audit)
 from igcbsph.verify.cases import particles_inside as particles_inside_parts  # noqa: F401
-from igcbsph.walls.surface import inside
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "src" / "igcbsph" / "examples"
