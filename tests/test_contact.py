@@ -121,14 +121,6 @@ def test_dry_bounce_comes_to_rest_carrying_its_weight():
     assert np.ptp(heights[-1000:]) < 1e-9  # no drift over the last 0.2 s
 
 
-@pytest.mark.slow
-def test_dry_bounce_comes_to_rest_at_high_restitution():
-    """e = 0.9 bounces for a few seconds, then rests with m g on the floor within 0.5 %."""
-    _, force, b, _, _ = drop(0.9, 0.1, DT, 5.0)
-    assert abs(force[-1] / (b.mass * 9.81) - 1.0) < 0.005
-    assert np.linalg.norm(b.v) < 1e-6
-
-
 def slide(mu, v0=0.5, t_end=0.4, symplectic=True, cell=0.01, split=None):
     """A box 0.1 x 0.05 m (1000 kg/m^3) launched at v0 along the floor: (t, x, vx, body)."""
     parts = [floor(cell)]

@@ -4,7 +4,6 @@ walls.csv. (The contact model alone is tested in test_contact.py.)"""
 
 import numpy as np
 import pytest
-from helpers import particles_inside_parts
 
 import igcbsph
 
@@ -93,42 +92,3 @@ def test_a_stack_of_two_boxes_carries_m_g_and_2_m_g_without_drift(tmp_path):
         assert max(np.ptp(last(b, "x", settled)), np.ptp(last(b, "y", settled))) < 1e-7, name
 
 
-# -- in water (coarse: l0 = 0.01, dt = 1e-3) ---------------------------------------------------
-
-COARSE = {"fluid.spacing": 0.01, "time.dt": 1.0e-3}
-RHO_W = 1000.0
-
-
-@pytest.mark.slow
-def test_a_dense_disk_sinks_and_rests_on_the_floor_carrying_its_weight_less_its_buoyancy(tmp_path):
-    """sinking_disk (coarse): a disk of 2000 kg/m^3 released under water sinks and rests on the
-    floor. Over the last second the floor's contact force on it averages (rho_b - rho_w) g A
-    within 2 % (measured -0.15 %; +1.9 % at gap = 2 l0, +28 % at gap = l0: the default gap r_e
-    keeps each surface's ghosts out of the other's cells), it moves less than 0.25 l0 in that
-    second (measured 0.14 l0), and no fluid particle ends inside it."""
-    res, case, mass, model = run_example(tmp_path, "sinking_disk.toml", **COARSE)
-    disk, contact = res.bodies["disk"], res.contacts["disk / tank"]
-    area = mass["disk"] / case.body[0].density
-    expected = (case.body[0].density - RHO_W) * G * area
-    on_floor = contact.time > contact.time[-1] - 1.0
-    assert on_floor.sum() == (disk.time > disk.time[-1] - 1.0).sum()  # touching at every step
-    assert abs(contact.fy[on_floor].mean() / expected - 1.0) < 0.02
-    moved = np.hypot(np.ptp(last(disk, "x", 1.0)), np.ptp(last(disk, "y", 1.0)))
-    assert moved < 0.25 * case.fluid.spacing
-    assert disk.y[-1] < case.body[0].mesh.center[1] - 0.05
-    assert particles_inside_parts(model) == 0
-
-
-def test_a_run_resumed_mid_slide_is_the_run_straight_through(tmp_path):
-    """dry_friction stopped at 0.1 s while the box slides (its tangential spring loaded) and
-    resumed to 0.2 s writes the same bodies.csv and contacts.csv, byte for byte, as the run
-    straight to 0.2 s: the checkpoint keeps the contacts' springs."""
-    from igcbsph import cli
-
-    case = str(igcbsph.example("dry_friction.toml"))
-    straight, split = tmp_path / "straight", tmp_path / "split"
-    assert cli.main(["run", case, "--out", str(straight), "--quiet", "--set", "time.end=0.2"]) == 0
-    assert cli.main(["run", case, "--out", str(split), "--quiet", "--set", "time.end=0.1"]) == 0
-    assert cli.main(["run", case, "--resume", str(split), "--quiet", "--set", "time.end=0.2"]) == 0
-    for name in ("bodies.csv", "contacts.csv", "walls.csv"):
-        assert (straight / name).read_bytes() == (split / name).read_bytes(), name

@@ -100,7 +100,7 @@ def small_system():
 
 
 @pytest.mark.parametrize("solver", ["bicgstab", "gmres", "direct"])
-@pytest.mark.parametrize("precond", ["auto", "amg", "ilu", "jacobi", "none"])
+@pytest.mark.parametrize("precond", ["amg", "sa-amg", "ilu", "jacobi", "none"])
 def test_solve_recovers_known_solution(small_system, solver, precond):
     A, x_true, b = small_system
     tol = 1e-10
@@ -182,23 +182,6 @@ def test_bicgstab_reports_at_least_one_iteration():
     x_, report = pressure.Solver(A, cfg).solve(b, np.zeros_like(b))
     assert report.converged and np.linalg.norm(b - A @ x_) <= 1e-10 * np.linalg.norm(b)
     assert report.iterations >= 1
-
-
-def test_auto_preconditioner_is_ilu_for_small_systems_and_amg_for_large():
-    """'auto' picks by size: it acts as the ILU operator below AUTO_ILU_BELOW unknowns and as the
-    AMG cycle from there (both are deterministic, so they agree to the bit)."""
-    import scipy.sparse as sp
-
-    for k, same in ((30, "ilu"), (64, "amg")):  # 900 and 4,096 unknowns: a 2D five-point Laplacian
-        n = k * k
-        T = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(k, k))
-        A = (sp.kron(sp.eye(k), T) + sp.kron(T, sp.eye(k)) + sp.eye(n) * 1e-3).tocsr()
-        assert (n < pressure.AUTO_ILU_BELOW) is (same == "ilu")
-        v = np.random.default_rng(0).normal(size=n)
-        auto = pressure.preconditioner(A, "auto") @ v
-        assert np.array_equal(auto, pressure.preconditioner(A, same) @ v), n
-        other = "amg" if same == "ilu" else "ilu"
-        assert not np.array_equal(auto, pressure.preconditioner(A, other) @ v), n
 
 
 @pytest.mark.parametrize("mirror", [True, False])

@@ -7,72 +7,9 @@ example's 5 mm, at dt = 1e-3 s (CFL 0.25 h / sqrt(2 g H) = 1.1e-3 s), to the sam
 import numpy as np
 import pytest
 
-from helpers import example_model, particles_inside_parts
+from helpers import example_model
 
 RHO, G, H, W = 1000.0, 9.8, 0.3, 0.5
-
-
-def run(n_ip, end=2.0):
-    cfg, model = example_model(
-        "hydrostatic_tank.toml", "fluid.spacing=0.01", "time.dt=0.001", f"time.end={end}",
-        f"wall.0.integration_points={n_ip}",
-    )
-    dt, l0 = cfg.time.dt, cfg.fluid.spacing
-    errors, near_errors, forces, speeds, inside = [], [], [], [], 0
-    while model.time < end - 1e-9:
-        model.advance(dt)
-        P = model.particles
-        inside = max(inside, particles_inside_parts(model))
-        if model.time >= 1.0 - 1e-9:
-            speeds.append(np.linalg.norm(P.u, axis=1).max())
-        if model.time >= 1.5 - 1e-9 and model.step % 50 == 0:  # snapshots every 0.05 s
-            err = np.abs(P.p - RHO * G * (H - P.x[:, 1])) / (RHO * G * H)
-            x, y = P.x[:, 0], P.x[:, 1]
-            near = (x < 3 * l0) | (x > W - 3 * l0) | (y < 3 * l0)
-            errors.append(err.mean())
-            near_errors.append(err[near].mean())
-            forces.append(model.forces[0][1])
-    return dict(error=np.mean(errors), near=np.mean(near_errors), force=np.array(forces),
-                speed=max(speeds), inside=inside, weight=RHO * G * W * H)
-
-
-@pytest.fixture(scope="module", params=[1, 4], ids=["1ip", "4ip"])
-def still_water(request):
-    return run(request.param)
-
-
-@pytest.mark.slow
-def test_pressure_is_hydrostatic(still_water, request):
-    """Mean |p - rho g (H - y)| / (rho g H), 1.5-2 s: bounds 2 % overall and 5 % within 3 l0 of
-    the walls. Measured: 1 point 0.042 % and 0.038 %, regression bounds 0.1 % and 0.1 % (margins
-    2.4 and 2.6); 4 points 0.115 % and 0.103 %, regression bounds 0.3 % and 0.3 % (margins 2.6
-    and 2.9)."""
-    assert still_water["error"] <= 0.02
-    assert still_water["near"] <= 0.05
-    regression = {1: 1e-3, 4: 3e-3}[request.node.callspec.params["still_water"]]
-    assert still_water["error"] <= regression, f"mean error {still_water['error']:.2e}: the regression bound"
-    assert still_water["near"] <= regression, f"near-wall error {still_water['near']:.2e}: the regression bound"
-
-
-@pytest.mark.slow
-def test_walls_carry_the_weight(still_water, request):
-    # the fluid pushes the walls down: fy of the walls is minus the weight of the water
-    # bound 1 %; measured 1 point 1.7e-6, regression bound 5e-6 (margin 2.9); 4 points 1.15e-4,
-    # regression bound 3e-4 (margin 2.6)
-    rel = np.abs(-still_water["force"] / still_water["weight"] - 1.0)
-    assert rel.max() <= 0.01
-    regression = {1: 5e-6, 4: 3e-4}[request.node.callspec.params["still_water"]]
-    assert rel.max() <= regression, f"wall force off the weight by {rel.max():.2e}: the regression bound"
-
-
-@pytest.mark.slow
-def test_water_comes_to_rest_and_stays_out_of_the_walls(still_water, request):
-    # fastest particle after 1 s: bound 0.01 sqrt(g H); measured 1 point 3.8e-4 sqrt(g H),
-    # regression bound 1e-3 (margin 2.6); 4 points 5.3e-3 (within 2 of the bound, none needed)
-    assert still_water["speed"] < 0.01 * np.sqrt(G * H)
-    if request.node.callspec.params["still_water"] == 1:
-        assert still_water["speed"] < 1e-3 * np.sqrt(G * H), "the regression bound"
-    assert still_water["inside"] == 0
 
 
 def first_step_slope(*overrides):

@@ -1,8 +1,6 @@
-"""igcbsph verify: its reference data, analytic solutions, case files, report and exit code, and
-the whole --quick run (slow), whose cases must each pass against their references but the one
-expected to fail on the current defaults."""
+"""igcbsph verify: its reference data, analytic solutions, case files, report and exit code.
+The cases themselves run at the quick level in test_verify_cases.py."""
 
-import json
 import math
 import tomllib
 from importlib import resources
@@ -37,6 +35,17 @@ def test_ghia_tables_hold_the_published_extremes():
     assert v["v"].max() == 0.17527 and v["x"][np.argmax(v["v"])] == 0.2344
     assert v["v"].min() == -0.24533 and v["x"][np.argmin(v["v"])] == 0.8047
     assert u["u"][u["y"] == 1.0] == 1.0 and u["u"][u["y"] == 0.0] == 0.0
+
+
+def test_buchner_p1_reads_as_the_published_figure():
+    """Buchner (2002), P1: dry until T = 2.4, a rise to 0.69 by 2.8, a plateau near 0.54 over
+    3.5 <= T <= 5 and the second wave's peak near 5.8."""
+    d = ref.table("buchner2002_p1.csv")
+    T, P = d["T"], d["P"]
+    assert np.abs(P[T < 2.43]).max() < 0.03
+    assert 0.65 < P[(T > 2.6) & (T < 3.0)].max() < 0.72
+    assert 0.52 < P[(T >= 3.5) & (T <= 5.0)].mean() < 0.56
+    assert 5.7 < T[np.argmax(P)] < 5.9
 
 
 def test_archimedes_draft_of_a_disk():
@@ -119,22 +128,19 @@ def test_one_quick_case_through_the_command(tmp_path):
     assert igcbsph("check", tmp_path / "v" / "cases" / "couette-1.toml", cwd=tmp_path).returncode == 0
 
 
-@pytest.mark.slow
-def test_quick_verification_passes_but_for_the_known_failure(tmp_path):
-    """igcbsph verify --quick, every case: each passes against its reference but those marked as
-    expected failures, which fail (a known failure that starts passing must be unmarked); the exit
-    code is 1 while any case fails."""
-    r = igcbsph("verify", "--quick", "--out", tmp_path, cwd=tmp_path, timeout=1800)
-    results = {p.stem: json.loads(p.read_text()) for p in (tmp_path / "results").glob("*.json")}
-    quick = {n for n, s in CASES.items() if s.quick}
-    assert set(results) == quick
-    failed = {n: [c for c in o["checks"] if c["value"] > (c["quick"] if c["quick"] is not None else c["full"])] or o["error"]
-              for n, o in results.items() if o["error"] or not o["checks"]
-              or any(c["value"] > (c["quick"] if c["quick"] is not None else c["full"]) for c in o["checks"])}
-    expected = {n for n in quick if CASES[n].known_failure}
-    assert set(failed) == expected, f"failing: {failed}"
-    assert r.returncode == (1 if expected else 0)
-    assert len([line for line in r.stdout.splitlines() if line.split(" ")[0] in quick]) == len(quick)
+def test_the_exit_code_is_0_only_when_every_case_passes(tmp_path, monkeypatch, capsys):
+    """Two stand-in cases, one within its bound and one past it: the command exits 0 on the
+    first alone, 1 with both, and a failing case's line says FAIL."""
+    from igcbsph import cli
+    from igcbsph.verify import cases
+
+    monkeypatch.setitem(cases.CASES, "within", cases.Spec("within", "-", lambda ctx: ctx.check("e", 0.5, 1.0, 1.0)))
+    monkeypatch.setitem(cases.CASES, "past", cases.Spec("past", "-", lambda ctx: ctx.check("e", 2.0, 1.0, 1.0)))
+    assert cli.main(["verify", "--quick", "--only", "within", "--out", str(tmp_path / "a")]) == 0
+    assert cli.main(["verify", "--quick", "--only", "within", "past", "--out", str(tmp_path / "b")]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert any(line.startswith("past") and "FAIL" in line for line in lines)
+    assert "1 of 2 cases pass" in lines[-1]
 
 
 def test_a_report_rebuilt_from_the_saved_outcomes_matches_the_first(tmp_path):

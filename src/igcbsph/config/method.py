@@ -67,11 +67,10 @@ class ISPH:
 class Poisson:
     solver: str = key("bicgstab", "Krylov solver of the pressure Poisson system", choices=("bicgstab", "gmres", "direct"))
     preconditioner: str = key(
-        "auto",
-        "preconditioner: 'auto' (ILU below 4,000 unknowns, classical AMG from there: the faster of the "
-        "two at each size, benchmarks/step_cost.py), 'amg' (classical Ruge-Stueben), 'sa-amg' "
-        "(smoothed aggregation), 'ilu', 'jacobi', 'none'",
-        choices=("auto", "amg", "sa-amg", "ilu", "jacobi", "none"),
+        "amg",
+        "preconditioner: 'amg' (classical Ruge-Stueben; the fastest step at every size measured, "
+        "benchmarks/preconditioner.py), 'sa-amg' (smoothed aggregation), 'ilu', 'jacobi', 'none'",
+        choices=("amg", "sa-amg", "ilu", "jacobi", "none"),
     )
     tolerance: float = key(1.0e-8, "relative residual at which the solve stops", check=in_range(1e-14, 1e-2))
     max_iterations: int = key(500, "iterations before the solve is declared failed", check=positive)

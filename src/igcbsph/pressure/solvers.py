@@ -12,7 +12,7 @@ class SolverSettings:
     """How (4) is solved: the case's [poisson] table (docs/method.md)."""
 
     solver: str = "bicgstab"  # 'bicgstab', 'gmres' or 'direct'
-    preconditioner: str = "auto"  # 'auto', 'amg', 'sa-amg', 'ilu', 'jacobi' or 'none'
+    preconditioner: str = "amg"  # 'amg', 'sa-amg', 'ilu', 'jacobi' or 'none'
     tolerance: float = 1.0e-8  # relative residual at which a solve stops
     max_iterations: int = 500
     preconditioner_reuse: int = 10  # steps a preconditioner (and the coupling's Schur complement) is kept
@@ -144,7 +144,6 @@ class PreconditionerCache:
         self.first_iterations = None if first < 0 else first
 
 
-AUTO_ILU_BELOW = 4000  # unknowns: under this, ILU preconditions a step's solve faster than AMG
 # an AMG hierarchy is built from the matrix less its entries under this fraction of their row's
 # diagonal (the kernel's tail at the edge of its support), lumped onto the diagonal so that row
 # sums are kept; the Krylov method still solves the whole matrix (docs/method.md, 6.3)
@@ -166,8 +165,6 @@ def sparsified(matrix, drop=AMG_DROP):
 
 
 def preconditioner(matrix, kind):
-    if kind == "auto":
-        kind = "ilu" if matrix.shape[0] < AUTO_ILU_BELOW else "amg"
     if kind == "none":
         return None
     if kind == "jacobi":

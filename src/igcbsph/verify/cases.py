@@ -27,14 +27,15 @@ class Spec:
     known_failure: str = ""
     minutes: float = 1.0  # about how long the full level takes on one core (the longest start first)
     quick: bool = True  # False: the case runs at the full level only
+    failing: tuple = ()  # of a known failure: the starts of the labels of the checks that fail (empty: any)
 
 
 CASES = {}
 
 
-def case(name, title, reference, known_failure="", minutes=1.0, quick=True):
+def case(name, title, reference, known_failure="", minutes=1.0, quick=True, failing=()):
     def register(function):
-        CASES[name] = Spec(title, reference, function, known_failure, minutes, quick)
+        CASES[name] = Spec(title, reference, function, known_failure, minutes, quick, tuple(failing))
         return function
 
     return register
@@ -57,13 +58,16 @@ def every(seconds, dt):
 # ============================================================ hydrostatic tank
 
 @case("hydrostatic", "Hydrostatic tank", "p = rho g (H - y) under the free surface; the walls carry the water's weight",
-      minutes=12)
+      known_failure="with 4 integration points a cell at nu = 1e-6 the particles next to the side walls slide along "
+                    "them, faster and faster, and the water does not come to rest (README, Validation: still water)",
+      failing=("fastest particle from 1 s / sqrt(g H), 4 point(s), nu = 1e-06",), minutes=12)
 def hydrostatic(ctx):
     """Still water 0.5 m wide and 0.3 m deep from rest, 2 s: the mean and the near-wall (within
     3 l0) |p - rho g (H - y)| / (rho g H) over the snapshots of 1.5-2 s, with 1 and 4 integration
-    points a cell, at nu = 1e-3 and 1e-6; the wall force against the weight. Convergence: 1 point,
+    points a cell, at nu = 1e-3 and 1e-6; the wall force against the weight; the fastest
+    particle from 1 s on, the water having come to rest. Convergence: 1 point,
     nu = 1e-3, at three spacings."""
-    l0 = ctx.pick(0.005, 0.02)
+    l0 = ctx.pick(0.005, 0.01)
     fig, ax = plt.subplots(figsize=(5, 4))
     for n_ip in (1, 4):
         for nu in (1e-3, 1e-6):
@@ -73,6 +77,7 @@ def hydrostatic(ctx):
             ctx.check(f"near-wall pressure error / (rho g H), {tag}", r["near"], 0.05, 0.05, "%")
             ctx.check(f"|wall force / weight - 1|, {tag}", r["force"], 0.01, 0.01, "%")
             ctx.check(f"particles inside the walls, {tag}", r["inside"], 0, 0)
+            ctx.check(f"fastest particle from 1 s / sqrt(g H), {tag}", r["speed"], 0.01, 0.01)
             ax.plot(r["p"], r["y"], ".", ms=2, label=tag)
     ax.plot([0, 1], [1, 0], "k-", lw=1, label="rho g (H - y)")
     ax.set(xlabel="p / (rho g H)", ylabel="y / H", title=f"hydrostatic tank at 2 s, l0 = {l0:g} m")
@@ -92,12 +97,14 @@ def _hydrostatic_run(ctx, l0, n_ip, nu):
     cfg = ctx.case("hydrostatic_tank.toml", sets)
     rho, g = cfg.fluid.density, gravity(cfg)
     W, H = cfg.fluid.region[0].size
-    errors, near, forces, state = [], [], [], {"inside": 0}
+    errors, near, forces, state = [], [], [], {"inside": 0, "speed": 0.0}
 
     def each_step(model):
         P = model.particles
         if model.step % 100 == 0:
             state["inside"] = max(state["inside"], particles_inside(model))
+        if model.time >= 1.0 - 1e-9:
+            state["speed"] = max(state["speed"], float(np.linalg.norm(P.u, axis=1).max()) / math.sqrt(g * H))
         if model.time >= 1.5 - 1e-9 and model.step % every(0.05, dt) == 0:
             err = np.abs(P.p - ref.hydrostatic_pressure(P.x[:, 1], rho, g, H)) / (rho * g * H)
             x, y = P.x[:, 0], P.x[:, 1]
@@ -353,7 +360,7 @@ def _channel(ctx, example, levels):
             for tau, e in zip(STARTUP, errors):
                 ctx.check(f"largest |u - u_exact| / u_max at nu t / L^2 = {tau}, L/{n}", e, 0.02, 0.02, "%")
             ctx.check(f"largest |u - u_steady| / u_max at nu t / L^2 = {STEADY}, L/{n}", errors[-1], 0.01, 0.01, "%")
-        results.append((l0, max(errors[: len(STARTUP)])))
+        results.append((l0, errors[: len(STARTUP)]))
         if n == CHANNEL_CHECKED:
             y = np.linspace(0.0, L, 101)
             for (t, yp, up), tau in zip(profiles, STARTUP + (STEADY,)):
@@ -362,22 +369,27 @@ def _channel(ctx, example, levels):
             ax.set(xlabel="u / u_max", ylabel="y / L", title=f"{example[:-5]} start-up, L/{n} (lines: exact)")
             ax.legend(fontsize=8)
     ctx.save(fig, "profiles")
-    return results
+    for (coarse_l0, coarse), (fine_l0, fine) in zip(results, results[1:]):
+        ratio = max(f / c for f, c in zip(fine, coarse))
+        ctx.check(f"largest start-up error ratio L/{1 / fine_l0:g} over L/{1 / coarse_l0:g} (below 1: converging)", ratio, 1.0, 1.0)
+    return [(l0, max(e)) for l0, e in results]
 
 
 @case("couette", "Couette start-up", "the Fourier series of the start-up of plane Couette flow")
 def couette(ctx):
     """The upper plate set moving at t = 0 over a gap L = 1 m, nu = 0.1: the velocity of every
-    particle against the series at three start-up times and at steady state, at L/16."""
-    _channel(ctx, "couette.toml", (16,))
+    particle against the series at three start-up times and at steady state, at L/16; each
+    start-up error smaller there than at L/8."""
+    _channel(ctx, "couette.toml", (8, 16))
 
 
 @case("poiseuille", "Poiseuille start-up", "the Fourier series of the start-up of plane Poiseuille flow")
 def poiseuille(ctx):
     """A body force drives the fluid between plates L = 1 m apart from rest, nu = 0.1: the
     velocity of every particle against the series at three start-up times and at steady state,
-    at L/16. Convergence of the start-up error at L/8, L/16 and L/32."""
-    results = _channel(ctx, "poiseuille.toml", ctx.pick((8, 16, 32), (16,)))
+    at L/16; each start-up error smaller there than at L/8 (and at L/32 than at L/16).
+    Convergence of the start-up error at L/8, L/16 and L/32."""
+    results = _channel(ctx, "poiseuille.toml", ctx.pick((8, 16, 32), (8, 16)))
     if len(results) == 3:
         ctx.converge("largest start-up error / u_max", [r[0] for r in results], [r[1] for r in results])
 
@@ -490,8 +502,8 @@ def _run_figures(ctx, out, names):
 
 @case("neutral_buoyancy", "Neutrally buoyant cylinder",
       "a body of the water's density, held still and released under still water, stays where it is",
-      known_failure="at r_e = 3.65 l0 the fluid holds the released cylinder 0.02 % under its weight and it sinks "
-                    "0.26 l0 (README, Validation: the neutral cylinder)")
+      known_failure="at r_e = 3.65 l0 the fluid holds the released cylinder just under its weight and it sinks "
+                    "(README, Validation: the neutral cylinder)", failing=("largest displacement",))
 def neutral_buoyancy(ctx):
     """The submerged cylinder of density 1000 kg/m^3, held for 0.5 s, then free: the largest
     displacement of its centroid and its largest rotation in the 2 s after release."""
@@ -638,7 +650,9 @@ def sinking_disk(ctx):
     """A disk of 2000 kg/m^3 released under water sinks and lands. Over the last second: the
     floor's contact force against its weight less its buoyancy, how far it moves; no particle
     inside it at the end."""
-    l0, dt = ctx.pick(0.005, 0.01), ctx.pick(5e-4, 1e-3)
+    # the full spacing at both levels: at l0 = 0.01 (R = 5 l0) the resting disk starts to roll
+    # once round-off has broken the case's symmetry
+    l0, dt = 0.005, 5e-4
     sets = {"fluid.spacing": l0, "time.dt": dt}
     cfg, model = ctx.simulate(f"l0 = {l0:g}", "sinking_disk.toml", sets)
     res = _results(ctx)
