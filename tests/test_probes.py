@@ -23,9 +23,10 @@ PROBES = ("probe=[{name = 'bulk', position = [0.25, 0.05]}, {name = 'wall', posi
 def still_tank(tmp_path_factory):
     out = tmp_path_factory.mktemp("probes")
     cfg = config.load(CASE, [f"fluid.spacing={L0}", "time.end=0.5", "output.every=0.5", PROBES])
-    Simulation(cfg, out, quiet=True).run()
+    sim = Simulation(cfg, out, quiet=True)
+    sim.run()
     rows = np.genfromtxt(out / "probes.csv", delimiter=",", names=True, dtype=None, encoding=None)
-    return out, rows
+    return out, rows, sim.model.particles.x.copy()
 
 
 def last(rows, name):
@@ -34,14 +35,14 @@ def last(rows, name):
 
 
 def test_one_row_per_probe_per_step_from_step_zero(still_tank):
-    _, rows = still_tank
+    _, rows, _ = still_tank
     steps = rows["step"]
     assert steps[0] == 0 and steps[-1] == 1000
     assert np.array_equal(np.bincount(steps), np.full(1001, 5))
 
 
 def test_point_pressures_are_hydrostatic_within_1_percent(still_tank):
-    _, rows = still_tank
+    _, rows, _ = still_tank
     for name, y in (("bulk", 0.05), ("wall", 0.1)):
         p = last(rows, name)["p"]
         assert abs(p - RHO * G * (H - y)) <= 0.01 * RHO * G * (H - y), (name, p)
@@ -49,12 +50,18 @@ def test_point_pressures_are_hydrostatic_within_1_percent(still_tank):
     assert dry["p"] == 0.0 and dry["ux"] == 0.0 and dry["uy"] == 0.0  # no particle within r_e
 
 
-def test_gauges_find_the_surface_within_half_a_spacing(still_tank):
-    out, rows = still_tank
-    for name, x in (("middle", 0.25), ("side", 0.02)):
+def test_gauges_find_the_surface_of_the_particles(still_tank):
+    """A gauge reads the lattice's surface, the topmost particle of its column plus l0/2: in the
+    bulk within 0.08 l0 (measured -0.027 l0; with the particles' own volumes m / rho, which swell
+    at the surface, it read +0.26 l0), one spacing from a side wall, whose part of the kernel the
+    gauge leaves out, within 0.3 l0 (measured -0.13 l0)."""
+    out, rows, x_end = still_tank
+    for name, x, bound in (("middle", 0.25, 0.08), ("side", 0.02, 0.3)):
         r = last(rows, name)
         assert r["x"] == pytest.approx(x)
-        assert abs(r["y"] - H) <= 0.5 * L0, (name, r["y"])
+        column = np.abs(x_end[:, 0] - x) < 0.5 * L0
+        surface = x_end[column, 1].max() + 0.5 * L0
+        assert abs(r["y"] - surface) <= bound * L0, (name, r["y"], surface)
         # the Shepard mean of the particles below the surface: within one spacing of head of p = 0
         assert 0.0 <= r["p"] <= RHO * G * L0
     assert len(read_pvd(out / "particles.pvd")) == 2

@@ -4,8 +4,8 @@ At a point x the sampled value is the Shepard-normalised sum
     f(x) = sum_j V_j f_j W(x - x_j) / sum_j V_j W(x - x_j),   V_j = m_j / rho_j,
 which stays first-order accurate where the kernel is cut by a wall or the free surface. A gauge
 finds the free surface on its line as the first point, going from its start, where the kernel sum
-of particle volumes K(x) = sum_j V_j W(x - x_j), 1 inside the fluid, falls to 0.5 (the level
-half a spacing above the top particles of a lattice). A point with no particle within r_e reads
+of the particles' rest volumes K(x) = sum_j (m_j / rho0) W(x - x_j), 1 inside the fluid, falls
+to 0.5 (the level half a spacing above the top particles of a lattice). A point with no particle within r_e reads
 p = 0 and u = 0 (empty space at the free-surface pressure); a gauge dry at its start reads its
 start, one wet to its end reads its end.
 """
@@ -43,9 +43,12 @@ class Probes:
         pts = np.concatenate(self.lines)
         q = find_pairs(pts, P.x, c.r_e, c.h, c.kernel, c.box)
         vol = P.m / P.rho
-        kernel_sum = volume_sum(q.start, q.j, q.w, vol)
+        # the gauges' K with the particles' rest volumes m / rho0: a surface particle's
+        # summation density is low (its kernel is cut), so m / rho would swell it and move the
+        # crossing K = 0.5 out by a fraction of l0
+        kernel_sum = volume_sum(q.start, q.j, q.w, P.m / c.rho0)
         # the ghosts' Shepard rows (23): a point without particles in reach reads 0
-        G, _ = interpolation(q, P.n, vol, kernel_sum, SHEPARD, 0.0)
+        G, _ = interpolation(q, P.n, vol, volume_sum(q.start, q.j, q.w, vol), SHEPARD, 0.0)
         total = G @ np.column_stack([P.p, P.u])
         rows, first = [], 0
         for spec, line in zip(self.specs, self.lines):
