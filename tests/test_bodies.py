@@ -243,6 +243,7 @@ def paper_case():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("paper_case")  # the module fixture, computed once
 def test_paper_case_sinks_then_turns_back(paper_case):
     """The cylinder falls in deeper than its radius, is stopped by buoyancy and starts back up;
     the particle count and the body's mass do not change (measured: its centre 0.112 m below its
@@ -255,6 +256,7 @@ def test_paper_case_sinks_then_turns_back(paper_case):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("paper_case")  # the module fixture, computed once
 def test_paper_case_keeps_the_fluid_out_of_the_cylinder(paper_case):
     """No fluid particle inside the cylinder or the tank at any step (checked every 10 steps)."""
     assert paper_case["inside"] == 0
@@ -408,6 +410,7 @@ def film_case():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("film_case")  # the module fixture, computed once
 def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder(film_case):
     """As the cylinder rises, a few particles left on its top are pressed onto it; the walls'
     part (18) took their density above beta, their rows of (4) were nearly all wall part, the
@@ -426,6 +429,7 @@ def test_paper_case_at_water_viscosity_survives_the_film_on_the_cylinder(film_ca
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("film_case")  # the module fixture, computed once
 def test_paper_case_at_water_viscosity_keeps_its_symmetry(film_case):
     """The case is mirror-symmetric, so the cylinder neither turns nor drifts; at nu = 1e-6 only
     round-off breaks the symmetry, and the particles' order breaks it at the scale of l0 within
@@ -444,6 +448,7 @@ def test_paper_case_at_water_viscosity_keeps_its_symmetry(film_case):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("film_case")  # the module fixture, computed once
 @pytest.mark.xfail(strict=True, reason="the entry splash reaches 0.71 m/s on the defaults (1.02 m/s with the projection condition at the body; 0.58 m/s at 3.3 l0, hybrid ghosts)")
 def test_paper_case_at_water_viscosity_enters_without_a_fast_splash(film_case):
     """Before 0.5 s, as the cylinder enters the water (its fastest 0.56 m/s), the fastest
