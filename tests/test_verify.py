@@ -58,6 +58,14 @@ def test_archimedes_draft_of_a_disk():
     assert d / 0.05 == pytest.approx(1.4919, abs=1e-4)
 
 
+def test_standing_wave_frequency_and_its_limits():
+    """omega^2 = g k tanh(k H): the example's first mode (L = 1 m, H = 0.5 m) at 5.314 rad/s
+    (period 1.182 s); deep water sqrt(g k), shallow water k sqrt(g H)."""
+    assert ref.standing_wave_frequency(9.8, math.pi, 0.5) == pytest.approx(5.314, abs=5e-4)
+    assert ref.standing_wave_frequency(9.8, math.pi, 50.0) == pytest.approx(math.sqrt(9.8 * math.pi), rel=1e-12)
+    assert ref.standing_wave_frequency(9.8, 1e-3, 0.5) == pytest.approx(1e-3 * math.sqrt(9.8 * 0.5), rel=1e-6)
+
+
 def test_channel_series_start_at_rest_and_reach_the_steady_profiles():
     y = np.linspace(0.0, 1.0, 11)
     assert np.abs(ref.couette(y[1:-1], 1e-6, 1.0, 1.0, 0.1)).max() < 0.01

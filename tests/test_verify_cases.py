@@ -30,6 +30,7 @@ REGRESSION = {
         "largest |u - u_exact| / u_max": 7.5e-3,  # 0.30, 0.16, 0.12 % at the three times (2.5)
         "largest |u - u_steady| / u_max": 2e-3,  # 0.081 % (2.5)
     },
+    "standing_wave": {"|omega / linear theory - 1|": 0.0125},  # 0.49 % (2.5)
     "dam_break": {"largest front error after the shift": 0.04},  # 2.0 % (2.0; the measurement's scatter)
     "dam_break_impact": {"|plateau / measured - 1|": 0.08},  # 3.7 % (2.2)
     "elliptical_drop": {"|top / b - 1|": 0.015, "|bottom / b - 1|": 0.015},  # 0.55 % (2.7)

@@ -422,6 +422,59 @@ def taylor_green(ctx):
     ctx.save(fig, "decay")
 
 
+# ============================================================ standing wave
+
+@case("standing_wave", "Standing wave", "linear theory: omega^2 = g k tanh(k H) for the first mode of the tank", minutes=8)
+def standing_wave(ctx):
+    """The first mode of a tank L = 1 m long with water H = 0.5 m deep, amplitude 1 cm, slip
+    walls, nu = 1e-6, started with its linear velocity field, for 6 s (5 periods): the surface's
+    cos(k x) part (the topmost particle of each column) every 0.05 s, fitted by least squares
+    with A exp(-gamma t) sin(omega t + phi). Its omega against linear theory, and the amplitude
+    the fit keeps after 5 periods (a wave at this viscosity keeps nearly all of it)."""
+    from scipy.optimize import curve_fit
+
+    l0 = ctx.pick(0.01, 0.02)
+    sets = {"fluid.spacing": l0, "output.every": 0.5}
+    cfg = ctx.case("standing_wave.toml", sets)
+    (L, H), g = cfg.fluid.region[0].size, gravity(cfg)
+    k = math.pi / L
+    omega0 = ref.standing_wave_frequency(g, k, H)
+    amplitude0 = 0.01  # m, the example's
+    dt = cfg.time.dt
+    t, a = [], []
+
+    def each_step(model):
+        if model.step % every(0.05, dt) == 0:
+            x = model.particles.x
+            col = np.floor(x[:, 0] / l0).astype(int)
+            cols = np.unique(col)
+            tops = np.array([x[col == c, 1].max() for c in cols])
+            t.append(model.time)
+            a.append(2.0 * np.mean((tops - tops.mean()) * np.cos(k * (cols + 0.5) * l0)))
+
+    ctx.simulate(f"l0 = {l0:g}", "standing_wave.toml", sets, each_step)
+    t, a = np.array(t), np.array(a)
+
+    def wave(t, amp, gamma, omega, phase):
+        return amp * np.exp(-gamma * t) * np.sin(omega * t + phase)
+
+    (amp, gamma, omega, phase), _ = curve_fit(wave, t, a, p0=[amplitude0, 0.0, omega0, 0.0])
+    kept = math.exp(-gamma * 5 * 2 * math.pi / omega)
+    ctx.check("|omega / linear theory - 1|", abs(omega / omega0 - 1.0), 0.02, 0.02, "%")
+    ctx.check("amplitude lost over 5 periods, 1 - A(5 T) / A(0)", max(1.0 - kept, 0.0), 0.2, 0.2, "%")
+    ctx.check("amplitude gained over 5 periods, A(5 T) / A(0) - 1", max(kept - 1.0, 0.0), 0.02, 0.02, "%")
+    ctx.check("|fitted start amplitude / 1 cm - 1|", abs(amp / amplitude0 - 1.0), 0.1, 0.1, "%")
+    ctx.note(f"omega {omega:.4f} rad/s against {omega0:.4f}; {kept:.3f} of the amplitude after 5 periods.")
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(t, a * 100, ".", ms=3, label=f"igcbsph, l0 = {l0:g} m")
+    fine = np.linspace(0.0, t[-1], 600)
+    ax.plot(fine, wave(fine, amp, gamma, omega, phase) * 100, lw=1, label="fit A exp(-gamma t) sin(omega t + phi)")
+    ax.plot(fine, amplitude0 * np.sin(omega0 * fine) * 100, "k--", lw=0.8, label="linear theory, no damping")
+    ax.set(xlabel="t [s]", ylabel="cos(k x) part of the surface [cm]", title="standing wave, first mode")
+    ax.legend(fontsize=7, loc="lower left")
+    ctx.save(fig, "amplitude")
+
+
 # ============================================================ elliptical drop
 
 @case("elliptical_drop", "Elliptical drop", "Monaghan (1994): the semi-axes from the ODE of the free drop")

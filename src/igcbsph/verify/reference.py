@@ -81,6 +81,11 @@ def elliptical_drop(t_end, a0=100.0):
     return float(sol.y[1, -1]), float(sol.y[2, -1])
 
 
+def standing_wave_frequency(g, wavenumber, depth):
+    """omega of a linear standing wave, omega^2 = g k tanh(k H) (deep-to-shallow dispersion)."""
+    return math.sqrt(g * wavenumber * math.tanh(wavenumber * depth))
+
+
 def floating_draft(radius, density_ratio):
     """Archimedes' draft d of a floating disk: the circular segment of depth d holds the fraction
     density_ratio (rho_body / rho_water) of the disk's area."""

@@ -1,4 +1,5 @@
-"""The projection's wall condition reads u* at the wall, and the standing wave that shows why.
+"""The projection's wall condition reads u* at the wall (the standing wave that shows why is the
+verification case standing_wave).
 
 The projection form of (26) takes dp/dn = rho/dt (u*_s - v).n. Taken at the ghost instead of
 the wall, u*.n is off by about d/2 d(u.n)/dn, which divided by dt is a spurious wall pressure
@@ -9,13 +10,8 @@ kinetic energy in 0.6 s; the condition at the wall keeps it.
 
 import numpy as np
 import pytest
-from scipy.optimize import curve_fit
 
 from helpers import example_model, half_plane_lattice
-
-L, H, A, G = 1.0, 0.5, 0.01, 9.8
-K = np.pi / L
-OMEGA = np.sqrt(G * K * np.tanh(K * H))  # linear theory, 5.314 rad/s
 
 
 def test_projection_takes_the_normal_velocity_at_the_wall_not_at_the_ghost():
@@ -76,53 +72,6 @@ def test_the_wall_fit_does_not_extrapolate_a_film():
     lo, hi = FIT_GAIN
     half = rows(row, (lo, 2.0 * np.abs(mls).sum() - lo))
     assert np.allclose(half, 0.5 * mls + 0.5 * guarded)
-
-
-def wave_amplitude(x, l0):
-    """The surface's cos(k x) part: the top particle of each column, its mean taken out."""
-    col = np.floor(x[:, 0] / l0).astype(int)
-    cols = np.unique(col)
-    tops = np.array([x[col == k, 1].max() for k in cols])
-    xc = (cols + 0.5) * l0
-    eta = tops - tops.mean()
-    return 2.0 * np.mean(eta * np.cos(K * xc))
-
-
-@pytest.mark.slow
-def test_standing_wave_keeps_its_period_and_energy():
-    """Bounds: the period within 2 % of omega^2 = g k tanh(k H), and at least 80 % of the
-    amplitude after 5 periods. The amplitude is the surface's cos(k x) part, least-squares fitted
-    with A exp(-gamma t) sin(omega t + phi) over 6 s. The example's l0 = 0.01 runs for 8 minutes
-    (measured +0.40 %, 0.913, with hybrid ghosts); this is l0 = 0.02, on the defaults: r_e = 3.65
-    l0 (3.3 l0 blows up at 1.9 s from the floor, the sliding-rows mode) and the projection
-    condition read at the wall (under (25) a particle in a floor corner oscillates, growing, and
-    blows the run up at 2.4 s; read at the ghost, the wave's kinetic energy trebles in 0.6 s).
-    Measured with the default shifting: period +0.51 %, amplitude after 5 periods 0.917 (1.72 %
-    lost per period), start amplitude +3.2 % (all within 4 of their bounds); without shifting
-    +0.76 %, 0.942 (1.19 %; with hybrid ghosts and the wall fit's wetted threshold at 0.15:
-    +0.99 %, 0.919)."""
-    l0 = 0.02
-    cfg, model = example_model("standing_wave.toml", f"fluid.spacing={l0}")
-    dt = cfg.time.dt
-    every = int(round(0.05 / dt))
-    t, a = [0.0], [wave_amplitude(model.particles.x, l0)]
-    for k in range(1, int(round(6.0 / dt)) + 1):
-        model.advance(dt)
-        if k % every == 0:
-            t.append(k * dt)
-            a.append(wave_amplitude(model.particles.x, l0))
-    t, a = np.array(t), np.array(a)
-
-    def wave(t, amp, gamma, omega, phase):
-        return amp * np.exp(-gamma * t) * np.sin(omega * t + phase)
-
-    (amp, gamma, omega, _), _ = curve_fit(wave, t, a, p0=[A, 0.0, OMEGA, 0.0])
-    period_error = omega / OMEGA - 1.0
-    kept = np.exp(-gamma * 5 * 2 * np.pi / omega)
-    assert abs(amp - A) < 0.1 * A, f"start amplitude {amp:.4f} m"
-    assert abs(period_error) < 0.02, f"period {100 * period_error:+.2f} % off"
-    assert kept >= 0.8, f"{kept:.3f} of the amplitude after 5 periods"
-    assert kept <= 1.02, f"the wave gains energy: {kept:.3f} after 5 periods"
 
 
 @pytest.mark.slow
