@@ -1,11 +1,11 @@
 """With pytest-xdist (-n) every worker is a process of its own: numba's threads in each would
 share the same cores, so a worker runs its kernels on one thread.
 
-Under --dist loadgroup (the README's test command) the workers take work in collection order, a
-group of tests at a time: each module's quick tests are one group (they share its module
-fixtures), each slow test is one on its own unless it names a group (the slow tests sharing a
-module fixture), and the slow tests come first, so that no long test is left to the end for one
-worker to run alone."""
+Under --dist loadgroup (the README's test command) the workers take a group of tests at a time:
+each module's quick tests are one group (they share its module fixtures), and each slow test is
+one on its own unless it names a group (the slow tests sharing a module fixture). xdist hands
+out the largest groups first, so the module groups run before the slow tests; among groups of
+one test, collection order decides, and the slow ones are put first there."""
 
 import os
 

@@ -5,9 +5,9 @@ At a point x the sampled value is the Shepard-normalised sum
 which stays first-order accurate where the kernel is cut by a wall or the free surface. A gauge
 finds the free surface on its line as the first point, going from its start, where the kernel sum
 of the particles' rest volumes K(x) = sum_j (m_j / rho0) W(x - x_j), 1 inside the fluid, falls
-to 0.5 (the level half a spacing above the top particles of a lattice). A point with no particle within r_e reads
-p = 0 and u = 0 (empty space at the free-surface pressure); a gauge dry at its start reads its
-start, one wet to its end reads its end.
+to 0.5 (the level half a spacing above the top particles of a lattice). A point with no
+particle within r_e reads p = 0 and u = 0 (empty space at the free-surface pressure); a gauge
+dry at its start reads its start, one wet to its end reads its end.
 """
 
 import numpy as np

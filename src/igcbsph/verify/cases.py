@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.optimize import curve_fit
 
 from ..config.problem import Probe
 from ..plot import make_figures
@@ -65,8 +66,8 @@ def hydrostatic(ctx):
     """Still water 0.5 m wide and 0.3 m deep from rest, 2 s: the mean and the near-wall (within
     3 l0) |p - rho g (H - y)| / (rho g H) over the snapshots of 1.5-2 s, with 1 and 4 integration
     points a cell, at nu = 1e-3 and 1e-6; the wall force against the weight; the fastest
-    particle from 1 s on, the water having come to rest. Convergence: 1 point,
-    nu = 1e-3, at three spacings."""
+    particle from 1 s on, the water having come to rest. Convergence: 1 point, nu = 1e-3, at
+    three spacings."""
     l0 = ctx.pick(0.005, 0.01)
     fig, ax = plt.subplots(figsize=(5, 4))
     for n_ip in (1, 4):
@@ -431,8 +432,6 @@ def standing_wave(ctx):
     cos(k x) part (the topmost particle of each column) every 0.05 s, fitted by least squares
     with A exp(-gamma t) sin(omega t + phi). Its omega against linear theory, and the amplitude
     the fit keeps after 5 periods (a wave at this viscosity keeps nearly all of it)."""
-    from scipy.optimize import curve_fit
-
     l0 = ctx.pick(0.01, 0.02)
     sets = {"fluid.spacing": l0, "output.every": 0.5}
     cfg = ctx.case("standing_wave.toml", sets)
