@@ -1,10 +1,12 @@
-"""The cell-linked-list search against its slow twin, a brute-force all-pairs search in numpy."""
+"""The cell-linked-list search and the Verlet lists kept from it against their slow twin, a
+brute-force all-pairs search in numpy."""
 
 import numpy as np
 import pytest
 
 from igcbsph.fluid.kernels import KERNEL_IDS, dwdr, smoothing_length, w
-from igcbsph.fluid.neighbours import Box, find_pairs
+from igcbsph.errors import RunFailure
+from igcbsph.fluid.neighbours import Box, NeighbourList, find_pairs
 
 KIND = KERNEL_IDS["quintic"]
 R_E = 0.1
@@ -35,8 +37,9 @@ def as_dict(pairs):
     return {(int(a), int(c)): k for k, (a, c) in enumerate(zip(i, pairs.j))}
 
 
-def assert_equal_to_brute_force(xq, xs, b, exclude_self=False):
-    pairs = find_pairs(xq, xs, R_E, H, KIND, b, exclude_self=exclude_self)
+def assert_equal_to_brute_force(xq, xs, b, exclude_self=False, pairs=None):
+    if pairs is None:
+        pairs = find_pairs(xq, xs, R_E, H, KIND, b, exclude_self=exclude_self)
     ref = brute_force(xq, xs, R_E, b, exclude_self)
     got = as_dict(pairs)
     assert len(got) == len(pairs.j)  # no pair listed twice
@@ -182,8 +185,6 @@ def test_far_outlier_keeps_the_grid_small_and_the_search_exact():
 
 
 def test_a_non_finite_position_is_a_run_failure_naming_the_point():
-    from igcbsph.errors import RunFailure
-
     x = np.random.default_rng(3).random((50, 2))
     x[17, 1] = np.nan
     box = Box(np.zeros(2), np.ones(2), np.zeros(2, dtype=np.bool_))
@@ -196,10 +197,86 @@ def test_a_non_finite_position_is_a_run_failure_naming_the_point():
 def test_a_huge_finite_position_is_a_run_failure_not_an_overflow():
     """A point at 1e300 m is finite, but its cell count would overflow the grid (it used to end in
     a raw 'negative dimensions' error from numpy)."""
-    from igcbsph.errors import RunFailure
-
     x = np.random.default_rng(3).random((50, 2))
     x[17] = (1.0e300, 0.5)
     box = Box(np.zeros(2), np.ones(2), np.zeros(2, dtype=np.bool_))
     with pytest.raises(RunFailure, match="source point 17 .* diverged"):
         find_pairs(x[:5], x, 0.2, 0.07, 0, box)
+
+
+# -- Verlet lists -------------------------------------------------------------------------------
+def jiggle(rng, x, step, b):
+    """x moved by a random step of at most `step` in each coordinate, wrapped into b's periodic axes."""
+    y = x + rng.uniform(-step, step, x.shape)
+    b.wrap(y)
+    return y
+
+
+@pytest.mark.parametrize("periodic", [(False, False), (True, False), (True, True)])
+def test_verlet_list_is_exact_while_kept_and_searches_again_past_its_skin(periodic):
+    """Moves that add up to less than the skin keep the candidates (one search) and the pairs equal
+    a fresh brute force, through periodic wraps; a larger move searches again, and stays exact."""
+    rng = np.random.default_rng(12)
+    b = box((0, 0), (0.6, 0.5), periodic)
+    x = random_points(rng, 300, (0, 0), (0.6, 0.5))
+    nlist = NeighbourList(R_E, H, KIND, b, exclude_self=True)
+    skin = NeighbourList.SKIN * R_E
+    assert_equal_to_brute_force(x, x, b, True, nlist.pairs(x, x))
+    x0 = x.copy()
+    for _ in range(4):  # each coordinate moves at most 0.02 skin a step: |move| < 0.12 skin in all
+        x = jiggle(rng, x, 0.02 * skin / np.sqrt(2), b)
+        assert_equal_to_brute_force(x, x, b, True, nlist.pairs(x, x))
+    assert nlist.builds == 1
+    x = x0.copy()
+    x[7] += (0.6 * skin, 0.0)  # twice its move exceeds the skin: the two points of a pair may both move so
+    b.wrap(x)
+    assert_equal_to_brute_force(x, x, b, True, nlist.pairs(x, x))
+    assert nlist.builds == 2
+
+
+def test_verlet_list_between_two_sets_adds_both_moves():
+    """Queries and sources apart (the walls' pairs): the query's and the source's largest moves add."""
+    rng = np.random.default_rng(13)
+    b = Box.open()
+    xq = random_points(rng, 200, (0, 0), (0.5, 0.5))
+    xs = random_points(rng, 150, (0, 0), (0.5, 0.5))
+    nlist = NeighbourList(R_E, H, KIND, b)
+    skin = NeighbourList.SKIN * R_E
+    nlist.pairs(xq, xs)
+    xq2, xs2 = xq + (0.45 * skin, 0.0), xs - (0.0, 0.45 * skin)  # 0.9 skin together: kept
+    assert_equal_to_brute_force(xq2, xs2, b, False, nlist.pairs(xq2, xs2))
+    assert nlist.builds == 1
+    xs3 = xs - (0.0, 0.6 * skin)  # 1.05 skin: searched again
+    assert_equal_to_brute_force(xq2, xs3, b, False, nlist.pairs(xq2, xs3))
+    assert nlist.builds == 2
+    more = random_points(rng, 160, (0, 0), (0.5, 0.5))  # another number of sources: searched again
+    assert_equal_to_brute_force(xq2, more, b, False, nlist.pairs(xq2, more))
+    assert nlist.builds == 3
+
+
+def test_verlet_list_restored_from_its_state_gives_the_same_pairs_in_the_same_order():
+    """What a restart needs: the candidates rebuilt from state() give the very arrays of the list
+    that ran on, so the sums over them agree bit for bit."""
+    rng = np.random.default_rng(14)
+    b = box((0, 0), (0.6, 0.5), (True, False))
+    x = random_points(rng, 300, (0, 0), (0.6, 0.5))
+    ran = NeighbourList(R_E, H, KIND, b, exclude_self=True)
+    ran.pairs(x, x)
+    x = jiggle(rng, x, 0.1 * NeighbourList.SKIN * R_E, b)
+    again = NeighbourList(R_E, H, KIND, b, exclude_self=True)
+    again.restore(ran.state())
+    p, q = ran.pairs(x, x), again.pairs(x, x)
+    for name in ("start", "j", "x_ij", "w", "f"):
+        np.testing.assert_array_equal(getattr(p, name), getattr(q, name))
+    fresh = find_pairs(x, x, R_E, H, KIND, b, exclude_self=True)
+    assert not np.array_equal(fresh.j, p.j)  # the order is the candidates', not a fresh search's
+    assert ran.builds == 1 and again.builds == 1
+
+
+def test_verlet_list_names_a_non_finite_point():
+    x = np.random.default_rng(15).random((50, 2))
+    nlist = NeighbourList(0.2, 0.07, 0, Box.open())
+    nlist.pairs(x[:5], x)
+    x[17, 1] = np.nan
+    with pytest.raises(RunFailure, match="source point 17"):
+        nlist.pairs(x[:5], x)

@@ -12,7 +12,7 @@ from .bodies.forces import part_forces, untaken_torque
 from .errors import RunFailure
 from .fluid import operators as op
 from .fluid.kernels import w
-from .fluid.neighbours import Box, PairBuffers, find_pairs
+from .fluid.neighbours import Box, NeighbourList, find_pairs
 from .fluid.particles import Particles
 from .fluid.shifting import shift
 from .pressure import assembly
@@ -65,6 +65,7 @@ class Constants:
         return float(w(0.0, self.h, self.kernel))
 
 
+NEIGHBOUR_LISTS = ("fluid", "wall", "ghost", "ghost_wall")
 DEEPEST_CONTACT = 0.25  # a contact's overlap beyond this share of its body's size stops the run
 RIGID_FIELDS = ("c", "theta", "v", "omega", "a", "alpha")  # a part's RigidState, as a checkpoint keeps it
 
@@ -96,7 +97,9 @@ class Model:
         self._timer = {}
         self.coupling = coupling.Coupling(solver.preconditioner_reuse)
         self.static_pairs = {}  # pairs among integration points and fit centres, kept while no part moves
-        self.pair_buffers = {kind: PairBuffers() for kind in ("fluid", "wall", "ghost")}  # the step's pairs, reused
+        # the step's pairs: fluid-fluid, fluid to integration points, ghosts to fluid, ghosts to points
+        self.neighbours = {kind: NeighbourList(c.r_e, c.h, c.kernel, c.box, exclude_self=kind == "fluid")
+                           for kind in NEIGHBOUR_LISTS}
         self.reset_caches()
         K = self.boundary.size if self.boundary else 0
         self.reaction = np.zeros((K, 2))
@@ -131,6 +134,8 @@ class Model:
         data.update({f"coupling_{k}": v for k, v in self.coupling.state().items()})
         if self.contacts:
             data.update({f"contact_{k}": v for k, v in self.contacts.state().items()})
+        for kind, nlist in self.neighbours.items():
+            data.update({f"neighbours_{kind}_{k}": v for k, v in nlist.state().items()})
         return data
 
     def restore(self, data: dict):
@@ -154,6 +159,9 @@ class Model:
         self.coupling.restore({k[len("coupling_"):]: v for k, v in data.items() if k.startswith("coupling_")})
         if self.contacts and "contact_pairs" in data:
             self.contacts.restore({k[len("contact_"):]: v for k, v in data.items() if k.startswith("contact_")})
+        for kind, nlist in self.neighbours.items():
+            prefix = f"neighbours_{kind}_"
+            nlist.restore({k[len(prefix):]: v for k, v in data.items() if k.startswith(prefix)})
         self.update_neighbours()
 
     # -- pieces of the step, each one equation -------------------------------------------
@@ -162,10 +170,9 @@ class Model:
         interpolation too (which shifting, run in between, does not read)."""
         P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
-            buffers = self.pair_buffers
-            self.pairs = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True, buffers=buffers["fluid"])
+            self.pairs = self.neighbours["fluid"].pairs(P.x, P.x)
             if B:
-                self.wpairs = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box, buffers=buffers["wall"])
+                self.wpairs = self.neighbours["wall"].pairs(P.x, B.x)
         with self._phase("density"):
             q = self.pairs
             P.rho = op.density(q.start, q.j, q.w, P.m, c.w0)
@@ -185,13 +192,13 @@ class Model:
         """The ghosts' pairs and rows (23)-(24), the wall fit and the dry points (walls.conditions)."""
         P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
-            self.gpairs = find_pairs(B.xg, P.x, c.r_e, c.h, c.kernel, c.box, buffers=self.pair_buffers["ghost"])
+            self.gpairs = self.neighbours["ghost"].pairs(B.xg, P.x)
             # ghosts to integration points: fixed while no part moves
             self.gwpairs = self.static_pairs.get("ghost_wall")
-            if self.gwpairs is None:
-                self.gwpairs = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
-                if B.static:
-                    self.static_pairs["ghost_wall"] = self.gwpairs
+            if self.gwpairs is None and B.static:
+                self.gwpairs = self.static_pairs["ghost_wall"] = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
+            elif self.gwpairs is None:
+                self.gwpairs = self.neighbours["ghost_wall"].pairs(B.xg, B.x)
         with self._phase("ghosts"):
             fit = self.projection_at is not None and c.wall_fit
             static = self.static_pairs if B.static else None

@@ -1,4 +1,5 @@
-"""Cell-linked-list neighbour search, O(N), with periodic images and a per-pair kernel cache."""
+"""Cell-linked-list neighbour search, O(N), with periodic images and a per-pair kernel cache, and
+Verlet lists that keep a search's candidates over the steps in which no point moves far."""
 
 from dataclasses import dataclass
 
@@ -124,7 +125,7 @@ def _bin(xs, origin, size, ncell, periodic):
 @numba.njit(cache=True, inline="always")
 def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill, jj, xij):
     """Sources order[q0:q1] within r_e of query i at (xi, yi): counted, or (j, x_ij) written from
-    slot k on, below kend. wrap = (lx, ly): the periodic lengths, 0 along an open axis.
+    slot k on, below kend (j alone where xij is empty). wrap = (lx, ly): the periodic lengths, 0 along an open axis.
 
     Without branches on the distance test, which fails for about half the candidates in no order
     a branch predictor could learn: every candidate is written to slot k, and k moves on past
@@ -142,8 +143,9 @@ def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill
         keep = (dx * dx + dy * dy < r2max) & ((not exclude_self) | (j != i))
         if fill and k < kend:
             jj[k] = j
-            xij[k, 0] = dx
-            xij[k, 1] = dy
+            if xij.shape[0] > 0:  # the same for the whole sweep: empty when only j is wanted
+                xij[k, 0] = dx
+                xij[k, 1] = dy
         k += keep
     return k
 
@@ -234,11 +236,7 @@ def _first_astray(x, lower, far):
 FAR = 1e9  # in r_e: a point this far from the domain is a diverged run, not a position
 
 
-def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, buffers: PairBuffers | None = None) -> Pairs:
-    """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point; written into
-    buffers when given (the pairs of their last search are then overwritten)."""
-    xq = np.ascontiguousarray(x_query, dtype=np.float64)
-    xs = np.ascontiguousarray(x_source, dtype=np.float64)
+def _check_positions(xq, xs, r_e, box):
     for name, x in (("query", xq), ("source", xs)):
         k = _first_astray(x, box.lower, FAR * r_e)
         if k >= 0 and not np.isfinite(x[k]).all():
@@ -247,17 +245,152 @@ def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, bu
         if k >= 0:
             raise RunFailure(f"{name} point {k} at ({x[k, 0]:.3g}, {x[k, 1]:.3g}) m is over {FAR:.0e} r_e from the domain "
                              "in the neighbour search: the run has diverged")
+
+
+def _sweeps(xq, xs, r_e, box, exclude_self, take):
+    """Bin the sources, count each query's neighbours, then write them into take(n) -> (j, x_ij)."""
     origin, size, ncell = _grid(xs, xq, float(r_e), box.lower, box.length, box.periodic)
     grid = (origin, size, ncell, *_bin(xs, origin, size, ncell, box.periodic))
     args = (xq, xs, float(r_e), box.length, box.periodic, exclude_self, grid)
     start = np.zeros(len(xq) + 1, dtype=np.int64)
     counts = _search(*args, False, start, np.empty(0, dtype=np.int64), np.empty((0, 2)))
     np.cumsum(counts, out=start[1:])
-    n = int(start[-1])
-    if buffers is None:
-        j, x_ij, ww, f = np.empty(n, dtype=np.int64), np.empty((n, 2)), np.empty(n), np.empty(n)
-    else:
-        j, x_ij, ww, f = buffers.take(n)
+    j, x_ij = take(int(start[-1]))
     _search(*args, True, start, j, x_ij)
-    _kernel_values(float(h), int(kind), x_ij, ww, f)
-    return Pairs(start, j, x_ij, ww, f)
+    return start, j, x_ij
+
+
+def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, buffers: PairBuffers | None = None) -> Pairs:
+    """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point; written into
+    buffers when given (the pairs of their last search are then overwritten)."""
+    xq = np.ascontiguousarray(x_query, dtype=np.float64)
+    xs = np.ascontiguousarray(x_source, dtype=np.float64)
+    _check_positions(xq, xs, r_e, box)
+    take = _taker(buffers)
+    start, j, x_ij = _sweeps(xq, xs, r_e, box, exclude_self, take)
+    _kernel_values(float(h), int(kind), x_ij, take.w, take.f)
+    return Pairs(start, j, x_ij, take.w, take.f)
+
+
+class _taker:
+    """take(n) -> (j, x_ij) of n pairs, from buffers or fresh, with w and f kept beside them."""
+
+    def __init__(self, buffers: PairBuffers | None):
+        self.buffers = buffers
+
+    def __call__(self, n):
+        if self.buffers is None:
+            self.j, self.x_ij, self.w, self.f = np.empty(n, dtype=np.int64), np.empty((n, 2)), np.empty(n), np.empty(n)
+        else:
+            self.j, self.x_ij, self.w, self.f = self.buffers.take(n)
+        return self.j, self.x_ij
+
+
+@numba.njit(cache=True)
+def _largest_move(x, x0, length, periodic):
+    """max_p |x_p - x0_p|, the nearest periodic image of each move."""
+    d2 = 0.0
+    for p in range(x.shape[0]):
+        s = 0.0
+        for a in range(2):
+            d = x[p, a] - x0[p, a]
+            if periodic[a]:
+                d -= length[a] * np.round(d / length[a])
+            s += d * d
+        d2 = max(d2, s)
+        if not s == s:  # NaN: no move is known
+            return np.inf
+    return np.sqrt(d2)
+
+
+@numba.njit(cache=True, parallel=True)
+def _kept(xq, xs, cstart, cj, r2max, wrap, fill, start, jj, xij):
+    """The candidates cstart/cj of each query now within r_e: counted (fill=False) or written
+    with x_ij from start[i] on (fill=True), in the candidates' order, without a branch on the
+    distance test (as _scan)."""
+    lx, ly = wrap
+    nq = xq.shape[0]
+    counts = np.empty(nq, dtype=np.int64)
+    for i in numba.prange(nq):
+        xi, yi = xq[i, 0], xq[i, 1]
+        k = start[i] if fill else 0
+        kend = start[i + 1] if fill else 0
+        for q in range(cstart[i], cstart[i + 1]):
+            j = cj[q]
+            dx = xi - xs[j, 0]
+            dy = yi - xs[j, 1]
+            if lx > 0.0:
+                dx -= lx * np.round(dx / lx)
+            if ly > 0.0:
+                dy -= ly * np.round(dy / ly)
+            keep = dx * dx + dy * dy < r2max
+            if fill and k < kend:
+                jj[k] = j
+                xij[k, 0] = dx
+                xij[k, 1] = dy
+            k += keep
+        counts[i] = k
+    return counts
+
+
+class NeighbourList:
+    """A Verlet list: the pairs of find_pairs, found among candidates within r_e + skin that a full
+    search made at reference positions, kept while the largest move of a query point since then
+    plus the largest move of a source point stays below the skin (a pair now within r_e was then
+    within r_e + skin). The pairs are those of find_pairs, in the order of the candidates' search:
+    a function of the reference positions, which state() gives so that a restart finds the same
+    candidates and the same sums, bit for bit."""
+
+    SKIN = 0.15  # of r_e
+
+    def __init__(self, r_e, h, kind, box: Box, exclude_self=False, skin=SKIN):
+        self.r_e, self.h, self.kind, self.box = float(r_e), float(h), int(kind), box
+        self.exclude_self = exclude_self
+        self.skin = skin * self.r_e
+        self.buffers = PairBuffers()
+        self.xq0 = self.xs0 = None
+        self.builds = 0  # the full searches made, for benchmarks
+
+    def pairs(self, x_query, x_source) -> Pairs:
+        """find_pairs(x_query, x_source, ...), from the candidates, searched again when stale;
+        the pairs the last call returned are overwritten."""
+        xq = np.ascontiguousarray(x_query, dtype=np.float64)
+        xs = np.ascontiguousarray(x_source, dtype=np.float64)
+        if self._stale(xq, xs):
+            self._build(xq.copy(), xs.copy())
+        take = _taker(self.buffers)
+        b = self.box
+        wrap = (b.length[0] if b.periodic[0] else 0.0, b.length[1] if b.periodic[1] else 0.0)
+        args = (xq, xs, self.cstart, self.cj, self.r_e * self.r_e, wrap)
+        start = np.zeros(len(xq) + 1, dtype=np.int64)
+        np.cumsum(_kept(*args, False, start, np.empty(0, dtype=np.int64), np.empty((0, 2))), out=start[1:])
+        j, x_ij = take(int(start[-1]))
+        _kept(*args, True, start, j, x_ij)
+        _kernel_values(self.h, self.kind, x_ij, take.w, take.f)
+        return Pairs(start, j, x_ij, take.w, take.f)
+
+    def _stale(self, xq, xs):
+        if self.xq0 is None or self.xq0.shape != xq.shape or self.xs0.shape != xs.shape:
+            return True
+        b = self.box
+        move = _largest_move(xq, self.xq0, b.length, b.periodic)
+        move += move if xs is xq else _largest_move(xs, self.xs0, b.length, b.periodic)
+        return not move < self.skin  # NaN and inf too: the search then names the point
+
+    def _build(self, xq0, xs0):
+        _check_positions(xq0, xs0, self.r_e, self.box)
+        self.cstart, self.cj, _ = _sweeps(xq0, xs0, self.r_e + self.skin, self.box, self.exclude_self,
+                                          lambda n: (np.empty(n, dtype=np.int32), np.empty((0, 2))))
+        self.xq0, self.xs0 = xq0, xs0
+        self.builds += 1
+
+    def state(self) -> dict:
+        """The reference positions of the candidates (empty before the first search)."""
+        return {} if self.xq0 is None else {"xq": self.xq0, "xs": self.xs0}
+
+    def restore(self, state: dict):
+        """The candidates of a state(): the same full search at the same reference positions."""
+        if state:
+            self._build(np.array(state["xq"], dtype=np.float64), np.array(state["xs"], dtype=np.float64))
+        else:
+            self.xq0 = self.xs0 = None
