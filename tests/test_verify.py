@@ -109,6 +109,29 @@ def test_a_check_passes_at_its_level_bound_and_never_on_nan():
     assert not o.passed
 
 
+def test_a_known_failure_is_expected_only_in_its_named_checks(tmp_path):
+    """A known failure that fails in another check than it names is a plain failure, in the
+    report as on the command line."""
+    named = Check("fastest, 4 points", 0.09, 0.01, 0.01)
+    other = Check("mean pressure error", 0.05, 0.02, 0.02)
+    fine = Check("wall force", 0.001, 0.01, 0.01)
+    as_named = Outcome("hydrostatic", "H", "ref", "full", checks=[named, fine], known_failure="slides",
+                       failing=["fastest"])
+    assert as_named.failed_as_expected and as_named.expected_failures == [named] and not as_named.unexpected_failures
+    beyond = Outcome("hydrostatic", "H", "ref", "full", checks=[named, other], known_failure="slides", failing=["fastest"])
+    assert not beyond.failed_as_expected and beyond.unexpected_failures == [other]
+    unnamed = Outcome("three_bodies", "T", "ref", "full", checks=[named, other], known_failure="heave")
+    assert unnamed.failed_as_expected  # no checks named: any may fail
+    passing = Outcome("hydrostatic", "H", "ref", "full", checks=[fine], known_failure="slides", failing=["fastest"])
+    assert passing.passed and not passing.failed_as_expected
+    unfinished = Outcome("hydrostatic", "H", "ref", "full", checks=[named], known_failure="slides", error="step 3")
+    assert not unfinished.failed_as_expected
+    beyond.name = "neutral_buoyancy"  # the report links each case by name
+    text = report.write(tmp_path, [as_named, beyond], "full", 1.0, 1).read_text()
+    rows = [ln for ln in text.splitlines() if ln.startswith("| [")]  # the summary's
+    assert rows[0].endswith("| **FAIL** (expected) | 0 s |") and rows[1].endswith("| **FAIL** | 0 s |")
+
+
 def test_the_report_escapes_table_pipes_and_marks_failures(tmp_path):
     ok = Outcome("couette", "Couette", "series", "quick", checks=[Check("|u - u_exact|", 0.001, 0.02, 0.02, "%", "quick")])
     bad = Outcome("neutral_buoyancy", "Neutral", "stays", "quick", checks=[Check("moved", 0.2, 0.1, 0.1, level="quick")],

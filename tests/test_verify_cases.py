@@ -59,9 +59,8 @@ def test_quick_case_meets_its_reference(name, tmp_path):
     outcome = run_case(name, "quick", tmp_path)
     assert not outcome.error, f"{name} did not finish: {outcome.error}"
     assert outcome.checks, f"{name} made no check"
-    failing = [c for c in outcome.checks if not c.passed]
-    expected = [c for c in failing if spec.known_failure and (not spec.failing or c.what.startswith(spec.failing))]
-    unexpected = [shown(c) for c in failing if c not in expected]
+    expected = outcome.expected_failures
+    unexpected = [shown(c) for c in outcome.unexpected_failures]
     assert not unexpected, f"{name}: " + "; ".join(unexpected)
     if spec.known_failure:
         assert expected, f"{name} now passes: unmark its known failure ({spec.known_failure})"

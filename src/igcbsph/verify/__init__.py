@@ -30,7 +30,7 @@ __all__ = ["CASES", "Check", "Context", "Convergence", "Outcome", "rebuild", "ru
 def run_case(name, level, work):
     """One case to its outcome; a case that fails to run is an outcome with its error."""
     spec = CASES[name]
-    outcome = Outcome(name, spec.title, spec.reference, level, known_failure=spec.known_failure)
+    outcome = Outcome(name, spec.title, spec.reference, level, known_failure=spec.known_failure, failing=list(spec.failing))
     t0 = time.perf_counter()
     try:
         spec.function(Context(outcome, work))
@@ -76,6 +76,8 @@ def load_outcome(path):
     runs = [Run(**{**r, "case_file": work / r["case_file"], "out": work / r["out"]}) for r in data.pop("runs")]
     checks = [Check(**c) for c in data.pop("checks")]
     convergence = [Convergence(**c) for c in data.pop("convergence")]
+    if "failing" not in data and data["name"] in CASES:  # saved before outcomes kept it
+        data["failing"] = list(CASES[data["name"]].failing)
     return Outcome(**data, runs=runs, checks=checks, convergence=convergence)
 
 
@@ -109,7 +111,7 @@ def run(names, quick, out, jobs=1, stream=None):
     def show(o):
         outcomes[o.name] = o
         if stream is not None:
-            state = "pass" if o.passed else ("FAIL (known)" if o.known_failure and not o.error else "FAIL")
+            state = "pass" if o.passed else ("FAIL (known)" if o.failed_as_expected else "FAIL")
             extra = f": {o.error}" if o.error else ""
             print(f"{o.name:<22} {state:<12} {len(o.runs):>2} run(s) {o.wall_time:8.1f} s{extra}", file=stream, flush=True)
 

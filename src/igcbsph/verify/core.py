@@ -51,11 +51,30 @@ class Outcome:
     notes: list = field(default_factory=list)
     error: str = ""  # why the case did not finish
     known_failure: str = ""  # why a failing case is expected to fail on the current defaults
+    failing: list = field(default_factory=list)  # of a known failure: the starts of its failing checks' labels (empty: any)
     wall_time: float = 0.0
 
     @property
     def passed(self):
         return not self.error and bool(self.checks) and all(c.passed for c in self.checks)
+
+    @property
+    def expected_failures(self):
+        """The checks that fail as the known failure says they do."""
+        if not self.known_failure:
+            return []
+        return [c for c in self.checks if not c.passed and (not self.failing or c.what.startswith(tuple(self.failing)))]
+
+    @property
+    def unexpected_failures(self):
+        """The checks that fail where no known failure says they would."""
+        expected = self.expected_failures
+        return [c for c in self.checks if not c.passed and c not in expected]
+
+    @property
+    def failed_as_expected(self):
+        """Finished, failing in the known failure's checks and in no other."""
+        return not self.error and bool(self.expected_failures) and not self.unexpected_failures
 
 
 class Context:

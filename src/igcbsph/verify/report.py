@@ -48,7 +48,7 @@ def cell(text):
 def state(outcome):
     if outcome.passed:
         return "pass"
-    return "**FAIL** (expected)" if outcome.known_failure and not outcome.error else "**FAIL**"
+    return "**FAIL** (expected)" if outcome.failed_as_expected else "**FAIL**"
 
 
 def worst(outcome):
