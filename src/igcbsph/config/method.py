@@ -75,6 +75,12 @@ class Poisson:
     tolerance: float = key(1.0e-8, "relative residual at which the solve stops", check=in_range(1e-14, 1e-2))
     max_iterations: int = key(500, "iterations before the solve is declared failed", check=positive)
     preconditioner_reuse: int = key(10, "steps a preconditioner is kept before it is rebuilt (1: every step)", check=positive)
+    backend: str = key(
+        "scipy",
+        "the solve's library: 'scipy' (scipy's Krylov solvers, pyamg's AMG) or 'petsc' (petsc4py's KSP, hypre's "
+        "BoomerAMG for 'amg', GAMG for 'sa-amg'; where petsc4py is installed, README)",
+        choices=("scipy", "petsc"),
+    )
 
 
 @dataclass(frozen=True)

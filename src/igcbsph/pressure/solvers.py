@@ -6,6 +6,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from . import petsc
+
 
 @dataclass(frozen=True)
 class SolverSettings:
@@ -16,6 +18,7 @@ class SolverSettings:
     tolerance: float = 1.0e-8  # relative residual at which a solve stops
     max_iterations: int = 500
     preconditioner_reuse: int = 10  # steps a preconditioner (and the coupling's Schur complement) is kept
+    backend: str = "scipy"  # 'scipy' (scipy and pyamg) or 'petsc' (petsc4py: pressure.petsc)
 
 
 @dataclass
@@ -38,7 +41,10 @@ class Solver:
         self.precond = precond
         if matrix.shape[0] == 0:
             return
-        if settings.solver == "direct":
+        if settings.backend == "petsc":
+            if precond is None:
+                self.precond = preconditioner(self.matrix, settings.preconditioner, "petsc", settings.solver)
+        elif settings.solver == "direct":
             self.lu = spla.splu(self.matrix.tocsc())
         elif precond is None:
             self.precond = preconditioner(self.matrix, settings.preconditioner)
@@ -54,6 +60,11 @@ class Solver:
             x = self.lu.solve(rhs)
             res = np.linalg.norm(rhs - matrix @ x) / norm_b
             return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(settings.tolerance, 1e-10)))
+        if settings.backend == "petsc":
+            x, iterations, ok = petsc.solve(matrix, rhs, x0, self.precond, settings.tolerance, settings.max_iterations)
+            res = np.linalg.norm(rhs - matrix @ x) / norm_b
+            ok = ok and bool(np.isfinite(res)) and (settings.solver != "direct" or res <= max(settings.tolerance, 1e-10))
+            return x, PoissonSolve(max(iterations, 1), float(res), ok)
         return krylov(matrix, rhs, x0, self.precond, settings)
 
     def apply(self, r):
@@ -108,11 +119,11 @@ class PreconditionerCache:
             or matrix.shape[0] != self.size
             or self.age >= settings.preconditioner_reuse
         )
-        if settings.solver == "direct" or settings.preconditioner == "none":
-            return Solver(matrix, settings)
+        if settings.solver == "direct" or (settings.backend == "scipy" and settings.preconditioner == "none"):
+            return Solver(matrix, settings)  # a factorization is of this step's matrix alone
         if stale:
             self.matrix = matrix.tocsr()
-            self.precond = preconditioner(self.matrix, settings.preconditioner)
+            self.precond = preconditioner(self.matrix, settings.preconditioner, settings.backend, settings.solver)
             self.size, self.age, self.first_iterations = matrix.shape[0], 0, None
         self.age += 1
         return Solver(matrix, settings, self.precond)
@@ -138,7 +149,8 @@ class PreconditionerCache:
         if not state:
             return
         self.matrix = sp.csr_matrix((state["data"], state["indices"], state["indptr"]), shape=tuple(state["shape"]))
-        self.precond = preconditioner(self.matrix, self.settings.preconditioner)
+        settings = self.settings
+        self.precond = preconditioner(self.matrix, settings.preconditioner, settings.backend, settings.solver)
         self.size, self.age = self.matrix.shape[0], int(state["age"])
         first = int(state["first_iterations"])
         self.first_iterations = None if first < 0 else first
@@ -164,7 +176,13 @@ def sparsified(matrix, drop=AMG_DROP):
     return (kept + sp.diags(lumped.astype(float))).tocsr()
 
 
-def preconditioner(matrix, kind):
+def preconditioner(matrix, kind, backend="scipy", solver="bicgstab"):
+    """The preconditioner of kind for matrix: an operator M with M @ r ~ matrix^-1 r. Under the
+    'petsc' backend, a PETSc KSP set up with it (pressure.petsc), the AMG kinds from the matrix
+    less its kernel tail as here."""
+    if backend == "petsc":
+        tail = kind in ("amg", "sa-amg") and solver != "direct"
+        return petsc.Preconditioner(sparsified(matrix) if tail else matrix, kind, solver)
     if kind == "none":
         return None
     if kind == "jacobi":

@@ -10,6 +10,7 @@ from ..fluid.kernels import KERNEL_IDS, lattice_distances, lattice_sum, smoothin
 from ..fluid.neighbours import Box
 from ..fluid.particles import from_regions
 from ..model import Constants, Model
+from ..pressure import petsc
 from ..pressure.solvers import SolverSettings
 from ..walls.boundary import assemble, covered, overlapping
 from ..walls.container import fills_container
@@ -112,5 +113,7 @@ def contact_settings(contact, r_e) -> ContactSettings | None:
 
 def solver_settings(poisson) -> SolverSettings:
     """The [poisson] table as the solvers take it."""
+    if poisson.backend == "petsc" and not petsc.available():
+        raise CaseError("poisson.backend = 'petsc': petsc4py does not import here (README: the PETSc backend)")
     return SolverSettings(poisson.solver, poisson.preconditioner, poisson.tolerance, poisson.max_iterations,
-                          poisson.preconditioner_reuse)
+                          poisson.preconditioner_reuse, poisson.backend)
