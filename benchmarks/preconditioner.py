@@ -12,10 +12,10 @@ factorisation, which is what costs at these sizes once walls add their rows.
 import argparse
 import time
 
-import numba
-
-import igcbsph
+import igcbsph  # before numba and numpy: igcbsph holds BLAS to one thread
 from igcbsph.setup.build import build_model
+
+import numba
 
 CASES = [  # (example, overrides, steps to run before timing)
     ("hydrostatic_tank.toml", ["fluid.spacing=0.01", "fluid.viscosity=1e-6"], 20),

@@ -1,7 +1,7 @@
 """Cost of one step, per phase, for still water of 16,000 to 256,000 particles on 1 and 2 threads.
 
 Run:  python benchmarks/step_cost.py [--steps 50] [--sizes 16000 64000 256000] [--threads 1 2]
-        [--walls] [--solver bicgstab] [--preconditioner amg]
+        [--walls] [--solver bicgstab] [--preconditioner amg] [--backend scipy|petsc]
 
 The water column is 200 x 80 particles at l0 = 5 mm (16,000) or 400 x 160 (64,000), with
 periodic sides and a free surface above and below (--walls puts it in a mesh tank instead).
@@ -37,6 +37,7 @@ periodic = [{periodic}, false]
 [poisson]
 solver = "{solver}"
 preconditioner = "{precond}"
+backend = "{backend}"
 [time]
 dt = 5.0e-4
 end = 1.0
@@ -58,10 +59,10 @@ def child(args):
     """One configuration: time the steps of a model in this process."""
     import tempfile
 
-    import numpy as np
-
-    from igcbsph import config
+    from igcbsph import config  # before numpy: igcbsph holds BLAS to one thread
     from igcbsph.setup.build import build_model
+
+    import numpy as np
 
     n = args.size
     nx = 200 if n == 16000 else int(round((n / 0.4) ** 0.5 * 1.0))
@@ -69,7 +70,8 @@ def child(args):
     l0 = 0.005
     w, h = nx * l0, ny * l0
     text = CASE.format(l0=l0, w=w, h=h, ylo=-1.0 if not args.walls else -0.1, yhi=h + 1.0,
-                       periodic="false" if args.walls else "true", solver=args.solver, precond=args.preconditioner)
+                       periodic="false" if args.walls else "true", solver=args.solver, precond=args.preconditioner,
+                       backend=args.backend)
     if args.walls:
         text += TANK.format(w=w, tank_h=h * 1.3)
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
@@ -81,11 +83,12 @@ def child(args):
     first = time.perf_counter() - t0
     for _ in range(5):  # warm-up: caches, preconditioner cycle
         model.advance(cfg.time.dt)
-    steps, phases = [], {}
+    steps, phases, iterations = [], {}, []
     for _ in range(args.steps):
         t = time.perf_counter()
         r = model.advance(cfg.time.dt)
         steps.append(time.perf_counter() - t)
+        iterations.append(r.poisson.iterations)
         for k, v in r.phases.items():
             phases.setdefault(k, []).append(v)
     out = {
@@ -94,6 +97,7 @@ def child(args):
         "first_step": first,
         "median_step": float(np.median(steps)),
         "phases": {k: float(np.median(v)) for k, v in phases.items()},
+        "iterations": float(np.mean(iterations)),
         "peak_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     }
     print("RESULT " + json.dumps(out))
@@ -107,6 +111,7 @@ def main():
     ap.add_argument("--walls", action="store_true")
     ap.add_argument("--solver", default="bicgstab")
     ap.add_argument("--preconditioner", default="amg")
+    ap.add_argument("--backend", default="scipy", choices=("scipy", "petsc"))
     ap.add_argument("--size", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.size:
@@ -116,30 +121,30 @@ def main():
     import tempfile
 
     cache = tempfile.mkdtemp(prefix="numba-cache-")
+    method = ["--solver", args.solver, "--preconditioner", args.preconditioner, "--backend", args.backend]
+    method += ["--walls"] if args.walls else []
     t = time.perf_counter()
-    subprocess.run([sys.executable, __file__, "--size", "16000", "--steps", "1", "--solver", args.solver,
-                    "--preconditioner", args.preconditioner] + (["--walls"] if args.walls else []),
+    subprocess.run([sys.executable, __file__, "--size", "16000", "--steps", "1", *method],
                    check=True, capture_output=True, env=dict(os.environ, NUMBA_CACHE_DIR=cache))
     compile_s = time.perf_counter() - t
     rows = []
     for n in args.sizes:
         for th in args.threads:
             env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS=str(th), OMP_NUM_THREADS=str(th))
-            cmd = [sys.executable, __file__, "--size", str(n), "--steps", str(args.steps), "--solver", args.solver,
-                   "--preconditioner", args.preconditioner] + (["--walls"] if args.walls else [])
+            cmd = [sys.executable, __file__, "--size", str(n), "--steps", str(args.steps), *method]
             res = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
             line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")][-1]
             rows.append(json.loads(line[7:]))
     print(f"first process, empty numba cache (JIT compile + set-up + 1 step): {compile_s:.1f} s")
-    print(f"solver {args.solver} + {args.preconditioner}, {'mesh tank' if args.walls else 'periodic sides'}, "
+    print(f"solver {args.solver} + {args.preconditioner} ({args.backend}), {'mesh tank' if args.walls else 'periodic sides'}, "
           f"median over {args.steps} steps after 5 warm-up steps")
     names = ["neighbours", "density", "ghosts", "predictor", "poisson_assembly", "poisson_solve", "corrector", "shifting"]
     print(f"{'particles':>9} {'threads':>7} {'step ms':>8} " + " ".join(f"{n[:10]:>10}" for n in names)
-          + f" {'1st step s':>10} {'peak B/particle':>15}")
+          + f" {'iters':>5} {'1st step s':>10} {'peak B/particle':>15}")
     for r in rows:
         print(f"{r['particles']:>9} {r['threads']:>7} {r['median_step'] * 1e3:8.1f} "
               + " ".join(f"{r['phases'].get(n, 0.0) * 1e3:10.1f}" for n in names)
-              + f" {r['first_step']:10.2f} {r['peak_bytes'] / r['particles']:15.0f}")
+              + f" {r['iterations']:5.1f} {r['first_step']:10.2f} {r['peak_bytes'] / r['particles']:15.0f}")
     for th in args.threads:
         pts = [(r["particles"], r["median_step"]) for r in rows if r["threads"] == th]
         if len(pts) >= 2:
