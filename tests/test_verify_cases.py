@@ -13,6 +13,9 @@ from igcbsph.verify import CASES, run_case
 
 QUICK = [name for name, spec in CASES.items() if spec.quick]
 FAST = {"dam_break", "elliptical_drop", "dry_friction"}  # under 10 s each at the quick level; the rest are slow
+# the slow ones' seconds at the quick level, measured in the suite on 2 cores: the longest start first (conftest)
+SECONDS = {"sinking_disk": 280, "hydrostatic": 190, "standing_wave": 165, "dam_break_impact": 125, "cavity": 115,
+           "cylinder_drop": 85, "neutral_buoyancy": 60, "dry_bounce": 45, "momentum": 35}
 
 # case -> {start of a check's label: regression bound}, each with the quick level's measured
 # figure and the margin (bound over figure)
@@ -53,7 +56,8 @@ def shown(c):
     return f"{c.what}: {c.value:.4g} against {c.bound:.4g}"
 
 
-@pytest.mark.parametrize("name", [n if n in FAST else pytest.param(n, marks=pytest.mark.slow) for n in QUICK])
+@pytest.mark.parametrize("name", [n if n in FAST else pytest.param(n, marks=pytest.mark.slow(seconds=SECONDS.get(n, 30)))
+                                  for n in QUICK])
 def test_quick_case_meets_its_reference(name, tmp_path):
     spec = CASES[name]
     outcome = run_case(name, "quick", tmp_path)
