@@ -21,10 +21,12 @@ def available() -> bool:
 
 
 def petsc_matrix(matrix):
-    """A scipy CSR matrix as a sequential PETSc AIJ matrix (a copy, columns sorted in each row)."""
+    """(PETSc matrix, its arrays): a scipy CSR matrix as a sequential PETSc AIJ matrix on arrays
+    of its own (columns sorted in each row, as PETSc takes them without a copy); the arrays must
+    live as long as the matrix is used."""
     A = matrix.tocsr().sorted_indices()
-    return PETSc.Mat().createAIJ(size=A.shape, csr=(A.indptr.astype(PETSc.IntType), A.indices.astype(PETSc.IntType),
-                                                    A.data.astype(PETSc.ScalarType)), comm=PETSc.COMM_SELF)
+    csr = (A.indptr.astype(PETSc.IntType), A.indices.astype(PETSc.IntType), A.data.astype(PETSc.ScalarType))
+    return PETSc.Mat().createAIJWithArrays(A.shape, csr, comm=PETSc.COMM_SELF), csr
 
 
 class Preconditioner:
@@ -33,7 +35,7 @@ class Preconditioner:
     once, as the coupling's approximate solves do."""
 
     def __init__(self, P, kind, solver="bicgstab"):
-        self.P = petsc_matrix(P)
+        self.P, self._arrays = petsc_matrix(P)
         self.ksp = ksp = PETSc.KSP().create(comm=PETSc.COMM_SELF)
         ksp.setOperators(self.P, self.P)
         ksp.setType(KSP_TYPES[solver])
@@ -60,7 +62,7 @@ class Preconditioner:
 def solve(matrix, rhs, x0, precond: Preconditioner, tolerance, max_iterations):
     """matrix x = rhs by precond's KSP, its preconditioner kept; (x, iterations, converged)."""
     ksp = precond.ksp
-    A = petsc_matrix(matrix)
+    A, precond._operator_arrays = petsc_matrix(matrix)  # kept while the KSP holds A
     ksp.setOperators(A, precond.P)
     ksp.setTolerances(rtol=tolerance, atol=0.0, max_it=max_iterations)
     b, x = A.createVecs()
