@@ -342,7 +342,7 @@ def still_rows(model, dt, end, l0, H):
     return np.array(rows)
 
 
-@pytest.mark.slow(seconds=180)
+@pytest.mark.slow(seconds=150)
 def test_still_water_at_water_viscosity_stays_still_on_the_defaults():
     """Still water at nu = 1e-6 in the hydrostatic example's tank (l0 = 0.01 instead of 0.005, to
     6 s instead of 20, for time) on the defaults, against the bounds set for the example: from

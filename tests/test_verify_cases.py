@@ -14,8 +14,8 @@ from igcbsph.verify import CASES, run_case
 QUICK = [name for name, spec in CASES.items() if spec.quick]
 FAST = {"dam_break", "elliptical_drop", "dry_friction"}  # under 10 s each at the quick level; the rest are slow
 # the slow ones' seconds at the quick level, measured in the suite on 2 cores: the longest start first (conftest)
-SECONDS = {"sinking_disk": 280, "hydrostatic": 190, "standing_wave": 165, "dam_break_impact": 125, "cavity": 115,
-           "cylinder_drop": 85, "neutral_buoyancy": 60, "dry_bounce": 45, "momentum": 35}
+SECONDS = {"sinking_disk": 270, "hydrostatic": 195, "standing_wave": 155, "dam_break_impact": 85, "cavity": 80,
+           "cylinder_drop": 70, "neutral_buoyancy": 50, "dry_bounce": 42, "momentum": 38}
 
 # case -> {start of a check's label: regression bound}, each with the quick level's measured
 # figure and the margin (bound over figure)
@@ -40,7 +40,7 @@ REGRESSION = {
     "submerged_cylinder": {"|mean fx|": 1e-9},  # 1e-11, round-off in a mirror-symmetric case
     "neutral_buoyancy": {"largest rotation [deg]": 1e-6},  # 1.4e-8 deg, round-off (as above)
     "momentum": {"largest relative momentum residual": 1e-13},  # 6.9e-16 and 2.6e-15 (38)
-    "sinking_disk": {"|mean floor force": 7.5e-3},  # 0.30 % (2.5)
+    "sinking_disk": {"|mean floor force": 5e-3},  # 0.17 % (2.9)
     "dry_bounce": {
         "|first rebound / (e^2 h0) - 1|, e = 0.5": 2.5e-3,  # 0.090 % (2.8)
         "|first rebound / (e^2 h0) - 1|, e = 0.9": 0.025,  # 0.95 % (2.6)

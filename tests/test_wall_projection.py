@@ -74,7 +74,7 @@ def test_the_wall_fit_does_not_extrapolate_a_film():
     assert np.allclose(half, 0.5 * mls + 0.5 * guarded)
 
 
-@pytest.mark.slow(seconds=135)
+@pytest.mark.slow(seconds=117)
 def test_wall_projection_lets_a_cylinder_rise_out_of_the_water():
     """The paper's case at water's viscosity (l0 = 0.01, nu = 1e-6) with the wave's method. As
     the cylinder rises out of the water (0.75-0.85 s) a film of two particles is left on its top;

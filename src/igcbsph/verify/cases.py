@@ -699,13 +699,13 @@ def dry_stack(ctx):
 
 @case("sinking_disk", "Sinking disk", "a disk of 2000 kg/m^3 rests on the floor with (rho_b - rho_w) g A")
 def sinking_disk(ctx):
-    """A disk of 2000 kg/m^3 released under water sinks and lands. Over the last second: the
-    floor's contact force against its weight less its buoyancy, how far it moves; no particle
-    inside it at the end."""
+    """A disk of 2000 kg/m^3 released under water at 0.2 s sinks and lands. Over
+    the last second (to 2.5 s; 2 s at the quick level): the floor's contact force against its
+    weight less its buoyancy, how far it moves; no particle inside it at the end."""
     # the full spacing at both levels: at l0 = 0.01 (R = 5 l0) the resting disk starts to roll
     # once round-off has broken the case's symmetry
     l0, dt = 0.005, 5e-4
-    sets = {"fluid.spacing": l0, "time.dt": dt}
+    sets = {"fluid.spacing": l0, "time.dt": dt, "time.end": ctx.pick(2.5, 2.0)}
     cfg, model = ctx.simulate(f"l0 = {l0:g}", "sinking_disk.toml", sets)
     res = _results(ctx)
     disk, contact = res.bodies["disk"], res.contacts["disk / tank"]
