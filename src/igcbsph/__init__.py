@@ -8,10 +8,10 @@ import os
 from importlib import resources
 from pathlib import Path
 
-# numba's OpenMP threads wait for the next parallel loop spinning, not asleep: a step runs
-# hundreds of short loops, and waking the threads for each costs more than their spinning takes
-# from the serial parts (README, Speed)
-os.environ.setdefault("OMP_WAIT_POLICY", "ACTIVE")
+# numba's OpenMP threads wait for the next parallel loop asleep: spinning gains a little on an
+# idle machine, but where other work shares the cores the spinning threads take them from it and
+# from each other, several times over (README, Speed); ACTIVE in the environment spins
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 # BLAS threads only slow the solver's small vector operations (norms, dots, the coupling's
 # columns) and contend with numba's for the cores: one is faster (README, Speed); this holds
 # where igcbsph is imported before numpy
