@@ -193,12 +193,13 @@ class Model:
         P, c, B = self.particles, self.c, self.boundary
         with self._phase("neighbours"):
             self.gpairs = self.neighbours["ghost"].pairs(B.xg, P.x)
-            # ghosts to integration points: fixed while no part moves
-            self.gwpairs = self.static_pairs.get("ghost_wall")
-            if self.gwpairs is None and B.static:
-                self.gwpairs = self.static_pairs["ghost_wall"] = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
-            elif self.gwpairs is None:
+            # ghosts to integration points: found once while no part moves
+            if not B.static:
                 self.gwpairs = self.neighbours["ghost_wall"].pairs(B.xg, B.x)
+            elif "ghost_wall" not in self.static_pairs:
+                self.gwpairs = self.static_pairs["ghost_wall"] = find_pairs(B.xg, B.x, c.r_e, c.h, c.kernel, c.box)
+            else:
+                self.gwpairs = self.static_pairs["ghost_wall"]
         with self._phase("ghosts"):
             fit = self.projection_at is not None and c.wall_fit
             static = self.static_pairs if B.static else None

@@ -125,7 +125,8 @@ def _bin(xs, origin, size, ncell, periodic):
 @numba.njit(cache=True, inline="always")
 def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill, jj, xij):
     """Sources order[q0:q1] within r_e of query i at (xi, yi): counted, or (j, x_ij) written from
-    slot k on, below kend (j alone where xij is empty). wrap = (lx, ly): the periodic lengths, 0 along an open axis.
+    slot k on, below kend (j alone where xij is empty). wrap = (lx, ly): the periodic lengths, 0
+    along an open axis.
 
     Without branches on the distance test, which fails for about half the candidates in no order
     a branch predictor could learn: every candidate is written to slot k, and k moves on past
@@ -305,31 +306,16 @@ def _largest_move(x, x0, length, periodic):
 
 @numba.njit(cache=True, parallel=True)
 def _kept(xq, xs, cstart, cj, r2max, wrap, fill, start, jj, xij):
-    """The candidates cstart/cj of each query now within r_e: counted (fill=False) or written
-    with x_ij from start[i] on (fill=True), in the candidates' order, without a branch on the
-    distance test (as _scan)."""
-    lx, ly = wrap
+    """The candidates cj[cstart[i]:cstart[i+1]] of each query i now within r_e (_scan over them):
+    counted (fill=False) or written with x_ij from start[i] on (fill=True), in the candidates'
+    order."""
     nq = xq.shape[0]
     counts = np.empty(nq, dtype=np.int64)
     for i in numba.prange(nq):
-        xi, yi = xq[i, 0], xq[i, 1]
         k = start[i] if fill else 0
         kend = start[i + 1] if fill else 0
-        for q in range(cstart[i], cstart[i + 1]):
-            j = cj[q]
-            dx = xi - xs[j, 0]
-            dy = yi - xs[j, 1]
-            if lx > 0.0:
-                dx -= lx * np.round(dx / lx)
-            if ly > 0.0:
-                dy -= ly * np.round(dy / ly)
-            keep = dx * dx + dy * dy < r2max
-            if fill and k < kend:
-                jj[k] = j
-                xij[k, 0] = dx
-                xij[k, 1] = dy
-            k += keep
-        counts[i] = k
+        counts[i] = _scan(i, xq[i, 0], xq[i, 1], cstart[i], cstart[i + 1], k, kend, cj, xs, r2max, wrap, False, fill,
+                          jj, xij)
     return counts
 
 
@@ -349,7 +335,7 @@ class NeighbourList:
         self.skin = skin * self.r_e
         self.buffers = PairBuffers()
         self.xq0 = self.xs0 = None
-        self.builds = 0  # the full searches made, for benchmarks
+        self.builds = 0  # the full searches made (tests, benchmarks)
 
     def pairs(self, x_query, x_source) -> Pairs:
         """find_pairs(x_query, x_source, ...), from the candidates, searched again when stale;
@@ -357,7 +343,8 @@ class NeighbourList:
         xq = np.ascontiguousarray(x_query, dtype=np.float64)
         xs = np.ascontiguousarray(x_source, dtype=np.float64)
         if self._stale(xq, xs):
-            self._build(xq.copy(), xs.copy())
+            x0 = xq.copy()
+            self._build(x0, x0 if xs is xq else xs.copy())
         take = _taker(self.buffers)
         b = self.box
         wrap = (b.length[0] if b.periodic[0] else 0.0, b.length[1] if b.periodic[1] else 0.0)

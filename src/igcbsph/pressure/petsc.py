@@ -71,8 +71,3 @@ def solve(matrix, rhs, x0, precond: Preconditioner, tolerance, max_iterations):
     x.array[:] = 0.0 if x0 is None else x0
     ksp.solve(b, x)
     return x.array.copy(), ksp.getIterationNumber(), ksp.getConvergedReason() > 0
-
-
-def version() -> str:
-    return ".".join(str(v) for v in PETSc.Sys.getVersion()) if available() else ""
-
