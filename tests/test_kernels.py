@@ -76,6 +76,39 @@ def test_signs_inside_the_support(kind):
     assert w(0.0, h, kind) > 0.0
 
 
+
+def _textbook(q, kind):
+    """The splines piece by piece, with branches, in units of W(q) h^2 and dW/dq h^2 (Morris 1997;
+    Wendland 1995; Monaghan 1992)."""
+    if kind == KERNEL_IDS["quintic"]:
+        s, d = 0.0, 0.0
+        for edge, c in ((3.0, 1.0), (2.0, -6.0), (1.0, 15.0)):
+            if q < edge:
+                s, d = s + c * (edge - q) ** 5, d - 5.0 * c * (edge - q) ** 4
+        return 7.0 / (478.0 * math.pi) * s, 7.0 / (478.0 * math.pi) * d
+    if kind == KERNEL_IDS["wendland2"]:
+        if q >= 2.0:
+            return 0.0, 0.0
+        return 7.0 / (4.0 * math.pi) * (1 - q / 2) ** 4 * (2 * q + 1), 7.0 / (4.0 * math.pi) * (-5.0 * q * (1 - q / 2) ** 3)
+    c = 10.0 / (7.0 * math.pi)
+    if q < 1.0:
+        return c * (1 - 1.5 * q**2 + 0.75 * q**3), c * (-3.0 * q + 2.25 * q**2)
+    return (c * 0.25 * (2 - q) ** 3, -c * 0.75 * (2 - q) ** 2) if q < 2.0 else (0.0, 0.0)
+
+
+@kinds
+def test_pieces_are_the_textbook_splines(kind):
+    # the kernels cut their pieces off without branches: each piece must still start and end
+    # where the definition says, here checked on both sides of every joint
+    h = smoothing_length(kind, R_E)
+    joints = [1.0, 2.0, 3.0][: int(SUPPORT[kind])]
+    q = np.concatenate([np.linspace(0.0, SUPPORT[kind] * 1.1, 4001)] + [[j * (1 - 1e-12), j, j * (1 + 1e-12)] for j in joints])
+    scale_w, scale_d = _textbook(0.0, kind)[0], max(abs(_textbook(x, kind)[1]) for x in q)
+    for x in q:
+        tw, td = _textbook(float(x), kind)
+        assert w(x * h, h, kind) * h * h == pytest.approx(tw, abs=1e-13 * scale_w)
+        assert dwdr(x * h, h, kind) * h**3 == pytest.approx(td, abs=1e-13 * scale_d)
+
 def lattice_density(l0, rho0, r_e, h, kind):
     return lattice_sum(l0, rho0, r_e, h, kind, "w")
 
