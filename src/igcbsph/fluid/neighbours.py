@@ -7,6 +7,7 @@ import numba
 import numpy as np
 
 from ..errors import RunFailure
+from .indexing import U
 from .kernels import CUBIC, QUINTIC, WENDLAND2, w_dwdr
 
 
@@ -133,10 +134,10 @@ def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill
     the ones kept.
     """
     lx, ly = wrap
-    for q in range(q0, q1):
+    for q in range(U(q0), U(q1)):
         j = order[q]
-        dx = xi - xs[j, 0]
-        dy = yi - xs[j, 1]
+        dx = xi - xs[U(j), 0]
+        dy = yi - xs[U(j), 1]
         if lx > 0.0:
             dx -= lx * np.round(dx / lx)
         if ly > 0.0:

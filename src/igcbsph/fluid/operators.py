@@ -1,14 +1,16 @@
 """SPH sums over fluid neighbours, (9)-(13): density, divergence, Laplacian, pressure gradient.
 
 Index convention: i is the particle the sum is for, j its neighbour (the array j of the pairs;
-in a loop jj = j[p] is the neighbour's index; k is kept for integration points); pair p runs over
-start[i] <= p < start[i+1] with x_ij = x_i - x_j, w = W_ij and f = W'(r_ij)/r_ij, so that
+in a loop jj = U(j[p]) is the neighbour's index, unsigned as p is (indexing); k is kept for
+integration points); pair p runs over start[i] <= p < start[i+1] with x_ij = x_i - x_j, w = W_ij and f = W'(r_ij)/r_ij, so that
 grad_i W_ij = x_ij f and (x_ij . grad_i W_ij) / |x_ij|^2 = f. Each function returns the fluid
 part; the walls add their own part.
 """
 
 import numba
 import numpy as np
+
+from .indexing import U
 
 
 @numba.njit(cache=True, parallel=True)
@@ -18,8 +20,8 @@ def density(start, j, w, m, w0):
     rho = np.empty(n)
     for i in numba.prange(n):
         s = m[i] * w0
-        for p in range(start[i], start[i + 1]):
-            s += m[j[p]] * w[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            s += m[U(j[p])] * w[p]
         rho[i] = s
     return rho
 
@@ -31,8 +33,8 @@ def divergence(start, j, x_ij, f, m, rho, u):
     div = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
-        for p in range(start[i], start[i + 1]):
-            jj = j[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            jj = U(j[p])
             s += m[jj] * f[p] * ((u[jj, 0] - u[i, 0]) * x_ij[p, 0] + (u[jj, 1] - u[i, 1]) * x_ij[p, 1])
         div[i] = s / rho[i]
     return div
@@ -51,8 +53,8 @@ def laplacian_vector(start, j, f, m, rho_pair, u):
     for i in numba.prange(n):
         sx = 0.0
         sy = 0.0
-        for p in range(start[i], start[i + 1]):
-            jj = j[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            jj = U(j[p])
             a = coef * m[jj] * f[p]
             sx += a * (u[i, 0] - u[jj, 0])
             sy += a * (u[i, 1] - u[jj, 1])
@@ -74,8 +76,8 @@ def pressure_acceleration(start, j, x_ij, f, m, rho, p_):
         pi = p_[i] / (rho[i] * rho[i])
         sx = 0.0
         sy = 0.0
-        for p in range(start[i], start[i + 1]):
-            jj = j[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            jj = U(j[p])
             a = m[jj] * (p_[jj] / (rho[jj] * rho[jj]) + pi) * f[p]
             sx += a * x_ij[p, 0]
             sy += a * x_ij[p, 1]
@@ -96,8 +98,8 @@ def pressure_acceleration_difference(start, j, x_ij, f, m, rho, p_):
     for i in numba.prange(n):
         sx = 0.0
         sy = 0.0
-        for p in range(start[i], start[i + 1]):
-            jj = j[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            jj = U(j[p])
             a = m[jj] / rho[jj] * (p_[jj] - p_[i]) * f[p]
             sx += a * x_ij[p, 0]
             sy += a * x_ij[p, 1]
@@ -112,8 +114,8 @@ def gradient_vector(start, j, x_ij, f, m, rho, u):
     n = len(start) - 1
     g = np.zeros((n, 2, 2))
     for i in numba.prange(n):
-        for p in range(start[i], start[i + 1]):
-            jj = j[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            jj = U(j[p])
             v = m[jj] * f[p] / rho[i]
             for a in range(2):
                 du = u[jj, a] - u[i, a]
@@ -129,8 +131,8 @@ def any_neighbour(start, j, flag):
     out = np.empty(n, dtype=np.bool_)
     for i in numba.prange(n):
         hit = flag[i]
-        for p in range(start[i], start[i + 1]):
-            if flag[j[p]]:
+        for p in range(U(start[i]), U(start[i + 1])):
+            if flag[U(j[p])]:
                 hit = True
                 break
         out[i] = hit
@@ -146,8 +148,8 @@ def coefficient_sum(start, j, f, m):
     out = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
-        for p in range(start[i], start[i + 1]):
-            s -= m[j[p]] * f[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            s -= m[U(j[p])] * f[p]
         out[i] = s
     return out
 
@@ -158,8 +160,8 @@ def kernel_gradient_sum(start, j, x_ij, f, vol):
     n = len(start) - 1
     g = np.zeros((n, 2))
     for i in numba.prange(n):
-        for p in range(start[i], start[i + 1]):
-            a = vol[j[p]] * f[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            a = vol[U(j[p])] * f[p]
             g[i, 0] += a * x_ij[p, 0]
             g[i, 1] += a * x_ij[p, 1]
     return g

@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from . import operators as op
+from .indexing import U
 from .kernels import w
 
 R_TENSILE = 0.2
@@ -27,8 +28,8 @@ def concentration_gradient(start, j, x_ij, w_ij, f, m, rho, w_l0):
     n = len(start) - 1
     g = np.zeros((n, 2))
     for i in numba.prange(n):
-        for p in range(start[i], start[i + 1]):
-            jj = j[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            jj = U(j[p])
             a = m[jj] / rho[jj] * (1.0 + R_TENSILE * (w_ij[p] / w_l0) ** N_TENSILE) * f[p]
             g[i, 0] += a * x_ij[p, 0]
             g[i, 1] += a * x_ij[p, 1]

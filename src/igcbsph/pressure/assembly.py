@@ -8,6 +8,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import RunFailure
+from ..fluid.indexing import U
 from ..fluid import operators as op
 from .solvers import PreconditionerCache, Solver
 
@@ -27,10 +28,10 @@ def _row(i, start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_v
     n = 1
     cols[o] = local[i]
     d = extra[i]
-    for p in range(start[i], start[i + 1]):
-        a = -2.0 * m[j[p]] * f[p]
+    for p in range(U(start[i]), U(start[i + 1])):
+        jj = U(j[p])
+        a = -2.0 * m[jj] * f[p]
         d += a
-        jj = j[p]
         if unknown[jj]:
             cols[o + n] = local[jj]
             vals[o + n] = -a
@@ -40,11 +41,11 @@ def _row(i, start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_v
     if walls:
         mark[i] = 0
         vals[o] = d
-        for p in range(wstart[i], wstart[i + 1]):
+        for p in range(U(wstart[i]), U(wstart[i + 1])):
             kk = wk[p]
             vals[o] += wcoef[p]
-            for q in range(g_ptr[kk], g_ptr[kk + 1]):
-                g = g_col[q]
+            for q in range(U(g_ptr[kk]), U(g_ptr[kk + 1])):
+                g = U(g_col[q])
                 if not unknown[g]:
                     continue
                 if mark[g] < 0:
@@ -54,11 +55,11 @@ def _row(i, start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_v
                     n += 1
                 vals[o + mark[g]] -= wcoef[p] * g_val[q]
         mark[i] = -1
-        for p in range(start[i], start[i + 1]):
-            mark[j[p]] = -1
-        for p in range(wstart[i], wstart[i + 1]):
-            for q in range(g_ptr[wk[p]], g_ptr[wk[p] + 1]):
-                mark[g_col[q]] = -1
+        for p in range(U(start[i]), U(start[i + 1])):
+            mark[U(j[p])] = -1
+        for p in range(U(wstart[i]), U(wstart[i + 1])):
+            for q in range(U(g_ptr[wk[p]]), U(g_ptr[wk[p] + 1])):
+                mark[U(g_col[q])] = -1
     else:
         vals[o] = d
     return n

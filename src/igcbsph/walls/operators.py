@@ -2,11 +2,13 @@
 
 Pairs run over particle i and integration point k of the walls, in CSR order by i:
 x_ik = x_i - x_k, w = W_ik, f = W'(r_ik)/r_ik, and w_k is the area of point k (m_j/rho_j of a
-particle becomes w_k). The array k of the pairs holds the points; in a loop kk = k[p].
+particle becomes w_k). The array k of the pairs holds the points; in a loop kk = U(k[p]).
 """
 
 import numba
 import numpy as np
+
+from ..fluid.indexing import U
 
 
 @numba.njit(cache=True, parallel=True)
@@ -16,8 +18,8 @@ def volume_sum(start, k, w, area):
     out = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
-        for p in range(start[i], start[i + 1]):
-            s += area[k[p]] * w[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            s += area[U(k[p])] * w[p]
         out[i] = s
     return out
 
@@ -29,8 +31,8 @@ def divergence(start, k, x_ik, f, area, u_k, u):
     out = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
-        for p in range(start[i], start[i + 1]):
-            kk = k[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            kk = U(k[p])
             s += area[kk] * f[p] * ((u_k[kk, 0] - u[i, 0]) * x_ik[p, 0] + (u_k[kk, 1] - u[i, 1]) * x_ik[p, 1])
         out[i] = s
     return out
@@ -46,8 +48,8 @@ def viscous(start, k, f, area, u_k, u, m, nu, reaction):
     n = len(start) - 1
     acc = np.zeros((n, 2))
     for i in range(n):
-        for p in range(start[i], start[i + 1]):
-            kk = k[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            kk = U(k[p])
             coef = 2.0 * nu * area[kk] * f[p]
             ax = coef * (u[i, 0] - u_k[kk, 0])
             ay = coef * (u[i, 1] - u_k[kk, 1])
@@ -67,8 +69,8 @@ def pressure(start, k, x_ik, f, area, p_k, p_, rho, m, reaction):
     n = len(start) - 1
     acc = np.zeros((n, 2))
     for i in range(n):
-        for p in range(start[i], start[i + 1]):
-            kk = k[p]
+        for p in range(U(start[i]), U(start[i + 1])):
+            kk = U(k[p])
             coef = -area[kk] * (p_k[kk] + p_[i]) * f[p] / rho[i]
             ax = coef * x_ik[p, 0]
             ay = coef * x_ik[p, 1]
