@@ -39,3 +39,25 @@ def half_plane_lattice(l0=0.01, r_e=0.0365):
     ix, iy = np.meshgrid(np.arange(-10, 11), np.arange(0, 8))
     lattice = np.column_stack([(ix.ravel() + 0.5) * l0, (iy.ravel() + 0.5) * l0])
     return lattice, kernel, smoothing_length(kernel, r_e), box
+
+
+def captured_system(name, *overrides, steps=3):
+    """(A, b) of the Poisson system (4) that a run of the example assembled in its last step."""
+    from igcbsph import model as model_module
+
+    seen = []
+    assemble = model_module.assembly.assemble
+
+    def keep(*args, **kwargs):
+        seen.append(assemble(*args, **kwargs))
+        return seen[-1]
+
+    cfg, model = example_model(name, *overrides)
+    model_module.assembly.assemble = keep
+    try:
+        for _ in range(steps):
+            model.advance(cfg.time.dt)
+    finally:
+        model_module.assembly.assemble = assemble
+    system = seen[-1]
+    return system.A, system.b[system.unknown]

@@ -6,33 +6,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from helpers import example_model
-from igcbsph import model as model_module
+from helpers import captured_system, example_model
 from igcbsph.errors import CaseError
 from igcbsph.pressure import petsc
 from igcbsph.pressure.solvers import Solver, SolverSettings
 
 needs_petsc = pytest.mark.skipif(not petsc.available(), reason="petsc4py does not import (README: the PETSc backend)")
-
-
-def captured_system(name, *overrides, steps=3):
-    """(A, b) of the Poisson system (4) that a run of the example assembled in its last step."""
-    seen = []
-    assemble = model_module.assembly.assemble
-
-    def keep(*args, **kwargs):
-        seen.append(assemble(*args, **kwargs))
-        return seen[-1]
-
-    cfg, model = example_model(name, *overrides)
-    model_module.assembly.assemble = keep
-    try:
-        for _ in range(steps):
-            model.advance(cfg.time.dt)
-    finally:
-        model_module.assembly.assemble = assemble
-    system = seen[-1]
-    return system.A, system.b[system.unknown]
 
 
 @pytest.fixture(scope="module")

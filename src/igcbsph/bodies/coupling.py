@@ -6,6 +6,7 @@ import time
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from ..pressure import multigrid
 from ..pressure.assembly import converged
 from ..pressure.solvers import krylov
 from ..walls import operators as wop
@@ -145,7 +146,7 @@ class Coupling:
 
         def matvec(y):
             p_u, z = y[:nu], y[nu:]
-            return np.concatenate([A @ p_u - (z @ w)[unknown], s * bodies_rows(p_u, z)])
+            return np.concatenate([multigrid.matvec(A, p_u) - (z @ w)[unknown], s * bodies_rows(p_u, z)])
 
         def precondition(r):
             y_p = solver.apply(r[:nu])

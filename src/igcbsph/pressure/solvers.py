@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import petsc
+from . import multigrid, petsc
 
 
 @dataclass(frozen=True)
@@ -62,10 +62,10 @@ class Solver:
             return x, PoissonSolve(1, res, bool(np.isfinite(res) and res <= max(settings.tolerance, 1e-10)))
         if settings.backend == "petsc":
             x, iterations, ok = petsc.solve(matrix, rhs, x0, self.precond, settings.tolerance, settings.max_iterations)
-            res = np.linalg.norm(rhs - matrix @ x) / norm_b
+            res = np.linalg.norm(multigrid.residual(matrix, x, rhs)) / norm_b
             ok = ok and bool(np.isfinite(res)) and (settings.solver != "direct" or res <= max(settings.tolerance, 1e-10))
             return x, PoissonSolve(max(iterations, 1), float(res), ok)
-        return krylov(matrix, rhs, x0, self.precond, settings)
+        return krylov(multigrid.operator(matrix), rhs, x0, self.precond, settings)
 
     def apply(self, r):
         """The preconditioner (or the factorization) applied to r: an approximate solve."""
@@ -201,4 +201,4 @@ def preconditioner(matrix, kind, backend="scipy", solver="bicgstab"):
         ml = pyamg.smoothed_aggregation_solver(coarse, symmetry="nonsymmetric", max_coarse=500, coarse_solver="splu")
     else:  # classical Ruge-Stueben AMG: the cheaper set-up and fewer iterations here (benchmarks/)
         ml = pyamg.ruge_stuben_solver(coarse, max_coarse=500, coarse_solver="splu")
-    return ml.aspreconditioner(cycle="V")
+    return multigrid.VCycle(ml).aslinearoperator()
