@@ -2,9 +2,9 @@
 
 numba indexes an array with a signed integer as Python does, a negative index counting from the
 end, and so tests the sign at every access. In a loop over a row's pairs that test sits beside
-each load and keeps the loop from running as the plain sequence of loads it is (about twice the
-time measured for a sum over pairs, benchmarks/). Indices converted with U are unsigned, their
-accesses untested; the values read, and so every sum, are the same.
+each load and keeps the loop from running as the plain sequence of loads it is. Indices
+converted with U are unsigned, their accesses untested; the values read, and so every sum, are
+the same.
 """
 
 import numpy as np
