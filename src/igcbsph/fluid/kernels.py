@@ -27,27 +27,31 @@ def w_dwdr(r, h, kind):
     """W(r, h) and dW/dr together: quintic spline (Morris 1997), Wendland C2, or cubic spline,
     normalised in 2D; dW/dr is negative inside the support, zero outside and at r = 0.
 
-    One function for both, with powers written as products (numba turns x ** n into a call of
-    pow()). The quintic's and Wendland's pieces are cut off by max(., 0) instead of a branch, so
-    that a loop over pairs with the kind fixed compiles to vector code without branches (branches
-    on q, visited in no order, are mispredicted half the time); a piece cut off adds exactly
-    zero, so the values are those of the piecewise definition, bit for bit.
+    One function for both, with powers written as products, compiles to code without branches
+    (numba turns x ** n into a call of pow(), and two separate functions into branches that a
+    neighbour search, visiting distances in no order, mispredicts half the time).
     """
     q = r / h
     if kind == QUINTIC:
-        a = max(3.0 - q, 0.0)
-        b = max(2.0 - q, 0.0)
-        c = max(1.0 - q, 0.0)
-        s, d = _pow4(a) * a, 0.0 - 5.0 * _pow4(a)
-        s, d = s - 6.0 * _pow4(b) * b, d + 30.0 * _pow4(b)
-        s, d = s + 15.0 * _pow4(c) * c, d - 75.0 * _pow4(c)
+        if q >= 3.0:
+            return 0.0, 0.0
+        a = 3.0 - q
+        s, d = _pow4(a) * a, -5.0 * _pow4(a)
+        if q < 2.0:
+            b = 2.0 - q
+            s, d = s - 6.0 * _pow4(b) * b, d + 30.0 * _pow4(b)
+        if q < 1.0:
+            c = 1.0 - q
+            s, d = s + 15.0 * _pow4(c) * c, d - 75.0 * _pow4(c)
         k = 7.0 / (478.0 * math.pi * h * h)
         return k * s, k / h * d
     if kind == WENDLAND2:
-        t = max(1.0 - 0.5 * q, 0.0)
+        if q >= 2.0:
+            return 0.0, 0.0
+        t = 1.0 - 0.5 * q
         k = 7.0 / (4.0 * math.pi * h * h)
         # d/dq [t^4 (2q+1)] = -2 t^3 (2q+1) + 2 t^4 = -5 q t^3
-        return k * _pow4(t) * (2.0 * q + 1.0), k / h * (0.0 - 5.0 * q * t * t * t)
+        return k * _pow4(t) * (2.0 * q + 1.0), k / h * (-5.0 * q * t * t * t)
     # cubic spline
     if q >= 2.0:
         return 0.0, 0.0

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import RunFailure
 from .indexing import U
-from .kernels import CUBIC, QUINTIC, WENDLAND2, w_dwdr
+from .kernels import w_dwdr
 
 
 @dataclass(frozen=True)
@@ -152,26 +152,15 @@ def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill
     return k
 
 
-@numba.njit(cache=True, inline="always")
-def _kernel_sweep(h, kind, xij, ww, ff):
+@numba.njit(cache=True, parallel=True)
+def _kernel_values(h, kind, xij, ww, ff):
+    """W and W'/r of every pair: a pass of its own, which compiles to code without branches
+    (inside the search's loop it would not)."""
     for p in numba.prange(xij.shape[0]):
         r = np.sqrt(xij[p, 0] * xij[p, 0] + xij[p, 1] * xij[p, 1])
         wk, dk = w_dwdr(r, h, kind)
         ww[p] = wk
         ff[p] = dk / r if r > 0.0 else 0.0
-
-
-@numba.njit(cache=True, parallel=True)
-def _kernel_values(h, kind, xij, ww, ff):
-    """W and W'/r of every pair: a pass of its own, one per kernel with the kind a constant, which
-    compiles to vector code without branches (inside the search's loop, or with the kind tested
-    per pair, it would not)."""
-    if kind == QUINTIC:
-        _kernel_sweep(h, QUINTIC, xij, ww, ff)
-    elif kind == WENDLAND2:
-        _kernel_sweep(h, WENDLAND2, xij, ww, ff)
-    else:
-        _kernel_sweep(h, CUBIC, xij, ww, ff)
 
 
 @numba.njit(cache=True, parallel=True)
