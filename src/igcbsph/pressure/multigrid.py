@@ -61,29 +61,25 @@ class VCycle:
         self.ml = ml
         self.shape = ml.levels[0].A.shape
         # smoothed aggregation keeps some operators as BSR of 1 x 1 blocks: the same entries in CSR
-        self.A = [level.A.tocsr() for level in ml.levels]
+        self.A = [level.A.tocsr() for level in ml.levels[:-1]]
         self.P = [level.P.tocsr() for level in ml.levels[:-1]]
         self.R = [level.R.tocsr() for level in ml.levels[:-1]]
 
     def __call__(self, b):
-        b = np.ascontiguousarray(np.ravel(b), dtype=np.float64)
-        if len(self.A) == 1:  # a matrix small enough to be the coarsest level itself
-            return np.ravel(self.ml.coarse_solver(self.ml.levels[0].A, b))
-        x = np.zeros_like(b)
-        self._cycle(0, x, b)
-        return x
+        return self._solve(0, np.ascontiguousarray(np.ravel(b), dtype=np.float64))
 
-    def _cycle(self, lvl, x, b):
+    def _solve(self, lvl, b):
+        """x with A_lvl x ~ b: the coarse solver's at the coarsest level (a small matrix is that
+        level alone), else one cycle from zero."""
+        if lvl == len(self.A):
+            return np.ascontiguousarray(np.ravel(self.ml.coarse_solver(self.ml.levels[-1].A, b)))
         A = self.A[lvl]
+        x = np.zeros_like(b)
         self._smooth(A, x, b)
-        coarse_b = matvec(self.R[lvl], residual(A, x, b))
-        if lvl == len(self.A) - 2:
-            coarse_x = np.ascontiguousarray(np.ravel(self.ml.coarse_solver(self.ml.levels[-1].A, coarse_b)))
-        else:
-            coarse_x = np.zeros_like(coarse_b)
-            self._cycle(lvl + 1, coarse_x, coarse_b)
+        coarse_x = self._solve(lvl + 1, matvec(self.R[lvl], residual(A, x, b)))
         _add_product(self.P[lvl], coarse_x, x)
         self._smooth(A, x, b)
+        return x
 
     @staticmethod
     def _smooth(A, x, b):
