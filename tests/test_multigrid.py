@@ -70,3 +70,34 @@ def test_a_hierarchy_smoothing_otherwise_is_refused(paper_system):
     ml = pyamg.ruge_stuben_solver(sparsified(A), max_coarse=500, presmoother="jacobi")
     with pytest.raises(ValueError, match="symmetric Gauss-Seidel"):
         multigrid.VCycle(ml)
+
+
+def test_sparsified_drops_the_tail_and_keeps_row_sums():
+    """The AMG input: off-diagonal entries under 0.005 |a_ii| dropped, the rest kept, and each
+    row's dropped sum on its diagonal, so row sums stay. On a random matrix stored unsorted and
+    with repeated entries (the assembly stores its rows unsorted); against the dense definition,
+    to 1e-14 of the largest entry."""
+    from igcbsph.pressure.solvers import AMG_DROP
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(7)
+    n, per_row = 60, 12
+    rows = np.repeat(np.arange(n), per_row)
+    cols = rng.integers(0, n, size=n * per_row)
+    vals = rng.standard_normal(n * per_row) * 10.0 ** rng.uniform(-5, 0, size=n * per_row)
+    rows, cols = np.concatenate([rows, np.arange(n)]), np.concatenate([cols, np.arange(n)])
+    vals = np.concatenate([vals, np.full(n, 20.0)])
+    order = rng.permutation(len(rows))
+    order = order[np.argsort(rows[order], kind="stable")]  # by row, each row shuffled
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
+    A = sp.csr_matrix((vals[order], cols[order], indptr), shape=(n, n))  # repeats kept
+    assert not A.has_canonical_format
+    dense = A.toarray()
+    small = (np.abs(dense) < AMG_DROP * np.abs(np.diag(dense))[:, None]) & ~np.eye(n, dtype=bool)
+    assert small.sum() > n  # the case drops something
+    expected = np.where(small, 0.0, dense)
+    expected[np.diag_indices(n)] += np.where(small, dense, 0.0).sum(axis=1)
+    S = sparsified(A)
+    assert np.abs(S.toarray() - expected).max() < 1e-14 * np.abs(dense).max()
+    assert np.allclose(S.sum(axis=1), A.sum(axis=1), rtol=0, atol=1e-13)
+    assert S.nnz == np.count_nonzero(expected)

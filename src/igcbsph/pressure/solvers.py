@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -92,7 +93,7 @@ def krylov(operator, rhs, x0, precond, settings) -> tuple[np.ndarray, PoissonSol
     res = np.linalg.norm(rhs - operator @ x) / norm_b
     ok = info == 0 and bool(np.isfinite(res))
     # scipy's bicgstab returns from a half step without calling back: that is still an iteration
-    started = x0 is None or np.linalg.norm(rhs - operator @ x0) > settings.tolerance * norm_b
+    started = count[0] > 0 or x0 is None or np.linalg.norm(rhs - operator @ x0) > settings.tolerance * norm_b
     return x, PoissonSolve(max(count[0], int(started)), float(res), ok)
 
 
@@ -162,18 +163,53 @@ class PreconditionerCache:
 AMG_DROP = 0.005
 
 
+@numba.njit(cache=True)
+def _sparsified(indptr, indices, data, drop, out_indptr, out_indices, out_data):
+    """The rows of sparsified() into out_*, stored as scipy stores the sum of the kept entries
+    and the diagonal of the lumped ones: repeats summed, zeros left out, each row in the reverse
+    order of its columns' first appearance. The AMG set-up reads the entries in their stored
+    order, so the order is part of the hierarchy it builds."""
+    n = len(indptr) - 1
+    after = np.full(n, -1)  # the row's columns as a linked list, newest first
+    total = np.zeros(n)  # the row's entries, repeats summed
+    lumped_in = np.zeros(n, dtype=np.bool_)
+    nnz = 0
+    for i in range(n):
+        head, length = -2, 0
+        for q in range(indptr[i], indptr[i + 1]):
+            j = indices[q]
+            total[j] += data[q]
+            if after[j] == -1:
+                after[j], head, length = head, j, length + 1
+        cut = drop * abs(total[i])
+        lumped = 0.0
+        for q in range(indptr[i], indptr[i + 1]):  # in stored order, each column once
+            j = indices[q]
+            if j != i and not lumped_in[j] and abs(total[j]) < cut:
+                lumped += total[j]
+                lumped_in[j] = True
+        for _ in range(length):
+            if not lumped_in[head]:
+                value = total[head] + lumped if head == i else total[head]
+                if value != 0.0:
+                    out_indices[nnz] = head
+                    out_data[nnz] = value
+                    nnz += 1
+            j, head = head, after[head]
+            after[j], total[j], lumped_in[j] = -1, 0.0, False
+        out_indptr[i + 1] = nnz
+    return nnz
+
+
 def sparsified(matrix, drop=AMG_DROP):
     """matrix without its off-diagonal entries under drop |a_ii|, each row's dropped sum added to
     its diagonal."""
     A = matrix.tocsr()
     n = A.shape[0]
-    rows = np.repeat(np.arange(n), np.diff(A.indptr))
-    small = (A.indices != rows) & (np.abs(A.data) < drop * np.abs(A.diagonal())[rows])
-    lumped = np.bincount(rows[small], weights=A.data[small], minlength=n)
-    keep = ~small
-    kept = sp.csr_matrix((A.data[keep], A.indices[keep], np.concatenate([[0], np.cumsum(np.bincount(rows[keep], minlength=n))])),
-                         shape=A.shape)
-    return (kept + sp.diags(lumped.astype(float))).tocsr()
+    indptr = np.zeros(n + 1, dtype=A.indptr.dtype)
+    indices, data = np.empty(A.nnz + n, dtype=A.indices.dtype), np.empty(A.nnz + n)
+    nnz = _sparsified(A.indptr, A.indices, A.data, float(drop), indptr, indices, data)
+    return sp.csr_matrix((data[:nnz], indices[:nnz], indptr), shape=A.shape)
 
 
 def preconditioner(matrix, kind, backend="scipy", solver="bicgstab"):
