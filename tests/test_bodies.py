@@ -322,6 +322,34 @@ def test_coupled_solve_meets_the_bodies_equations_with_the_pressure_the_fluid_ge
     assert worst("coupling.scheme=staggered") > 1e-3  # the check can fail
 
 
+@pytest.mark.parametrize("rule", ["normal", "reactions"])
+def test_the_couplings_linear_reactions_are_the_correctors(rule):
+    """The coupled solve applies the bodies' pressure reactions as a linear map of (p, q),
+    built once a step. It must give what the corrector's route gives: wop.pressure's reactions
+    at the integration points, summed by part_forces, for any p and offset q. Random p and q on
+    the cylinder entering the water, under either torque rule; bound 1e-12 of the largest
+    component (the two routes sum in different orders)."""
+    from igcbsph.bodies.coupling import WallPressure
+    from igcbsph.bodies.forces import part_forces
+    from igcbsph.walls import operators as wop
+
+    cfg, model = _entering_cylinder(f"coupling.torque={rule}")
+    for _ in range(3):
+        model.advance(cfg.time.dt)
+    P, B, bodies = model.particles, model.boundary, model.dynamic_bodies
+    wall = WallPressure(B, model.wpairs, model.ghosts.G_p, P.rho, P.m, bodies, model.c.normal_torque)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        p, q = rng.normal(size=P.n) * 100.0, rng.normal(size=B.size) * 100.0
+        reaction = np.zeros((B.size, 2))
+        wq = model.wpairs
+        wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, model.ghosts.G_p @ p + q, p, P.rho, P.m, reaction)
+        forces = part_forces(B, reaction, None, {b.part for b in bodies}, model.c.normal_torque)
+        expected = np.concatenate([forces[b.part] for b in bodies])
+        got = wall.reactions(p, q)
+        assert np.abs(got - expected).max() < 1e-12 * np.abs(expected).max(), (got, expected)
+
+
 def test_coupling_with_a_kept_schur_complement_follows_the_fresh_one():
     """The Schur complement of the coupled solve is only its preconditioner: kept for 10 steps
     (the default) or built afresh every step (poisson.preconditioner_reuse = 1), the cylinder

@@ -4,13 +4,12 @@ and (31)-(32) (docs/method.md, section 8)."""
 import time
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..pressure import multigrid
 from ..pressure.assembly import converged
 from ..pressure.solvers import krylov
-from ..walls import operators as wop
-from .forces import part_forces
 
 
 def set_accelerations(boundary, bodies, z=None):
@@ -25,28 +24,47 @@ def set_accelerations(boundary, bodies, z=None):
 class WallPressure:
     """What turns a pressure field into reactions on the bodies this step: (19)'s wall part at
     the integration points, p_k = (G_p p)_k + q_k, summed to (36)-(37) per body. Only the pairs
-    of the bodies' integration points are kept: the walls' reactions do not enter (31)-(32)."""
+    of the bodies' integration points are kept: the walls' reactions do not enter (31)-(32).
+
+    The reactions are linear in p and in the offsets q: the pair (i, k) adds
+    c_ik (p_k + p_i) to the reaction at k (wop.pressure), c_ik = m_i w_k f_ik x_ik / rho_i, and
+    (36)-(37) weigh each reaction by a fixed vector a_k per body degree of freedom (the moment
+    arm for the torque, under either torque rule). So R(p, q) = E p + D q with
+    D_k = a_k . sum_i c_ik and E = D G_p + [a_k . c_ik at column i], two sparse maps built once a
+    step; the coupled solve applies them at every iteration."""
 
     def __init__(self, boundary, wpairs, G_p, rho, m, bodies, normal_torque):
-        self.boundary, self.rho, self.m = boundary, rho, m
-        self.bodies, self.normal_torque = bodies, normal_torque
-        on = np.zeros(boundary.size, dtype=np.bool_)
-        for b in bodies:
-            on[boundary.parts[b.part].ips] = True
-        keep = on[wpairs.j]
-        owner = np.repeat(np.arange(len(rho)), np.diff(wpairs.start))
-        self.start = np.concatenate([[0], np.cumsum(np.bincount(owner[keep], minlength=len(rho)))])
-        self.j, self.x_ij, self.f = wpairs.j[keep], wpairs.x_ij[keep], wpairs.f[keep]
-        self.G_p = G_p
+        self.boundary, self.bodies = boundary, bodies
+        B = boundary
+        owner_of = np.full(B.size, -1)
+        arms = np.zeros((B.size, 3, 2))  # a_k: the weight of reaction k in (fx, fy, M) of its body
+        for n, body in enumerate(bodies):
+            part = B.parts[body.part]
+            k = part.ips
+            owner_of[k] = n
+            ref = part.ref0 + part.state.c
+            arms[k, 0, 0] = 1.0
+            arms[k, 1, 1] = 1.0
+            if normal_torque:  # the normal component at the face's midpoint (part_forces)
+                r, fn = B.face_mid[k] - ref, B.face_n[k]
+                arms[k, 2] = (r[:, 0] * fn[:, 1] - r[:, 1] * fn[:, 0])[:, None] * fn
+            else:
+                r = B.x[k] - ref
+                arms[k, 2, 0], arms[k, 2, 1] = -r[:, 1], r[:, 0]
+        i = np.repeat(np.arange(len(rho)), np.diff(wpairs.start))
+        keep = owner_of[wpairs.j] >= 0
+        i, k = i[keep], wpairs.j[keep]
+        c = (m[i] * B.w[k] * wpairs.f[keep] / rho[i])[:, None] * wpairs.x_ij[keep]
+        weight = np.einsum("pdx,px->pd", arms[k], c)  # a_k . c_ik per pair and degree of freedom
+        rows = 3 * owner_of[k][:, None] + np.arange(3)
+        shape_p, shape_q = (3 * len(bodies), len(rho)), (3 * len(bodies), B.size)
+        self.D = sp.csr_matrix((weight.ravel(), (rows.ravel(), np.repeat(k, 3))), shape=shape_q)
+        pairs_part = sp.csr_matrix((weight.ravel(), (rows.ravel(), np.repeat(i, 3))), shape=shape_p)
+        self.E = (self.D @ G_p + pairs_part).tocsr()
 
     def reactions(self, p, q):
         """(36)-(37) pressure part of (fx, fy, M) on each body for pressures p and offsets q."""
-        B = self.boundary
-        p_k = self.G_p @ p + q
-        reaction = np.zeros((B.size, 2))
-        wop.pressure(self.start, self.j, self.x_ij, self.f, B.w, p_k, p, self.rho, self.m, reaction)
-        forces = part_forces(B, reaction, None, {b.part for b in self.bodies}, self.normal_torque)
-        return np.concatenate([forces[b.part] for b in self.bodies])
+        return self.E @ p + self.D @ q
 
 
 def unit_offsets(boundary, bodies, rho0):
