@@ -72,6 +72,7 @@ class Boundary:
     a: np.ndarray = None
     face_mid: np.ndarray = None
     face_n: np.ndarray = None
+    placed: dict = field(default_factory=dict, repr=False)  # part -> the state it was last placed in
 
     @property
     def size(self):
@@ -90,28 +91,38 @@ class Boundary:
         self.place()
 
     def place(self):
-        """Current positions, normals, ghosts and surface kinematics from every part's state."""
-        x = np.empty_like(self.X0)
-        s = np.empty_like(self.S0)
-        n = np.empty_like(self.N0)
-        v = np.empty_like(self.X0)
-        a = np.empty_like(self.X0)
-        fm = np.empty_like(self.X0)
-        fn = np.empty_like(self.X0)
-        for p in self.parts:
+        """Current positions, normals, ghosts and surface kinematics from every part's state.
+        Only the parts whose state changed since the last call are placed again (the fixed walls
+        hold most points, and the coupled solve sets the bodies' accelerations twice a step);
+        the arrays are new ones, so a reference to the old ones keeps the old values."""
+        keys = [(p.state.c.copy(), p.state.theta, p.state.v.copy(), p.state.omega, p.state.a.copy(), p.state.alpha)
+                for p in self.parts]
+        first = self.x is None
+        moved = [first or i not in self.placed or not all(np.array_equal(u, w) for u, w in zip(self.placed[i], key))
+                 for i, key in enumerate(keys)]
+        if not any(moved):
+            return
+        fields = ("x", "s", "n", "v", "a", "face_mid", "face_n", "xg")
+        arrays = {f: np.empty_like(self.X0) if first else getattr(self, f).copy() for f in fields}
+        x, s, n, v, a = (arrays[f] for f in ("x", "s", "n", "v", "a"))
+        for i, p in enumerate(self.parts):
+            if not moved[i]:
+                continue
+            self.placed[i] = keys[i]
             k = p.ips
+            R = rotation(p.state.theta)
             x[k] = place(self.X0[k], p.ref0, p.state)
             s[k] = place(self.S0[k], p.ref0, p.state)
-            n[k] = self.N0[k] @ rotation(p.state.theta).T
-            fm[k] = place(self.FM0[k], p.ref0, p.state)
-            fn[k] = self.FN0[k] @ rotation(p.state.theta).T
+            n[k] = self.N0[k] @ R.T
+            arrays["face_mid"][k] = place(self.FM0[k], p.ref0, p.state)
+            arrays["face_n"][k] = self.FN0[k] @ R.T
             v[k], a[k] = point_kinematics(s[k], p.ref0, p.state)
             # a surface velocity slides the material along the surface: a wall that stays in
             # place has no normal velocity, so only its tangential part enters (26)-(30)
             v[k] += tangential(p.surface_velocity, n[k])
-        self.x, self.s, self.n, self.v, self.a = x, s, n, v, a
-        self.face_mid, self.face_n = fm, fn
-        self.xg = ghost_points(x, s)
+            arrays["xg"][k] = ghost_points(x[k], s[k])
+        for f in fields:
+            setattr(self, f, arrays[f])
 
     def part_segments(self, p):
         """Current boundary segments of part p (for inside tests)."""
