@@ -169,13 +169,13 @@ def _bin_segments(seg, ox, oy, h, nbx, nby):
     return start, items
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items):
     k = x.shape[0]
     s = np.empty((k, 2))
     n = np.empty((k, 2))
     dw = np.empty(k)
-    for i in range(k):
+    for i in numba.prange(k):
         px, py = x[i, 0], x[i, 1]
         cx = int(np.floor((px - ox) / h))
         cy = int(np.floor((py - oy) / h))
