@@ -65,7 +65,7 @@ class Constants:
         return float(w(0.0, self.h, self.kernel))
 
 
-NEIGHBOUR_LISTS = ("fluid", "wall", "ghost", "ghost_wall")
+NEIGHBOUR_LISTS = ("fluid", "wall", "ghost", "ghost_wall", "centre", "centre_wall")
 DEEPEST_CONTACT = 0.25  # a contact's overlap beyond this share of its body's size stops the run
 RIGID_FIELDS = ("c", "theta", "v", "omega", "a", "alpha")  # a part's RigidState, as a checkpoint keeps it
 
@@ -97,7 +97,8 @@ class Model:
         self._timer = {}
         self.coupling = coupling.Coupling(solver.preconditioner_reuse)
         self.static_pairs = {}  # pairs among integration points and fit centres, kept while no part moves
-        # the step's pairs: fluid-fluid, fluid to integration points, ghosts to fluid, ghosts to points
+        # the step's pairs: fluid-fluid, fluid to integration points, ghosts to fluid, ghosts to points,
+        # and the wall fit's centres to fluid and to points (walls.conditions)
         self.neighbours = {kind: NeighbourList(c.r_e, c.h, c.kernel, c.box, exclude_self=kind == "fluid")
                            for kind in NEIGHBOUR_LISTS}
         self.reset_caches()
@@ -203,7 +204,8 @@ class Model:
         with self._phase("ghosts"):
             fit = self.projection_at is not None and c.wall_fit
             static = self.static_pairs if B.static else None
-            self.ghosts = conditions.ghost_rows(c, P.x, P.m / P.rho, B, self.gpairs, self.gwpairs, fit, static)
+            self.ghosts = conditions.ghost_rows(c, P.x, P.m / P.rho, B, self.gpairs, self.gwpairs, fit, static,
+                                                self.neighbours)
             conditions.pressure_rows(c, self.ghosts, self.gpairs, P.surface, P.p)
 
     def wall_velocity(self, u, condition=True):

@@ -43,11 +43,13 @@ class GhostRows:
     dry: np.ndarray = None
 
 
-def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed, static=None) -> GhostRows:
+def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed, static=None, lists=None) -> GhostRows:
     """The ghosts' interpolation and, where fit_needed or igcb.dry_pressure = 'atmospheric', the
     wall fit about a point WALL_FIT_CENTRE l0 inside each wall point, for fluid at x of volumes
     vol. static: a dict that keeps the fit centres' pairs with the integration points while no
-    part moves (None: found afresh)."""
+    part moves (None: found afresh). lists: the neighbour lists 'centre' (fit centres to fluid)
+    and 'centre_wall' (to integration points) kept across steps (fluid.neighbours); None: each
+    search made afresh."""
     gp = gpairs
     kernel_sum = wop.volume_sum(gp.start, gp.j, gp.w, vol) + wop.volume_sum(gwpairs.start, gwpairs.j, gwpairs.w, B.w)
     # MLS rows are guarded against an ill-posed fit, as the wall fit's below
@@ -61,9 +63,11 @@ def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed, static=None) -> GhostR
         # the fit centre, WALL_FIT_CENTRE l0 off the wall on the fluid's side
         out = B.xg - B.s
         centre = B.s + WALL_FIT_CENTRE * c.l0 * out / np.linalg.norm(out, axis=1)[:, None]
-        cq = find_pairs(centre, x, c.r_e, c.h, c.kernel, c.box)
+        cq = lists["centre"].pairs(centre, x) if lists else find_pairs(centre, x, c.r_e, c.h, c.kernel, c.box)
         cw = static.get("centre_wall") if static is not None else None
-        if cw is None:
+        if cw is None and lists and static is None:
+            cw = lists["centre_wall"].pairs(centre, B.x)
+        elif cw is None:
             cw = find_pairs(centre, B.x, c.r_e, c.h, c.kernel, c.box)
             if static is not None:
                 static["centre_wall"] = cw
