@@ -280,3 +280,20 @@ def test_verlet_list_names_a_non_finite_point():
     x[17, 1] = np.nan
     with pytest.raises(RunFailure, match="source point 17"):
         nlist.pairs(x[:5], x)
+
+
+@pytest.mark.parametrize("name", sorted(KERNEL_IDS))
+def test_the_pairs_kernel_values_are_the_kernels(name):
+    """The pairs' cached W and W'/r, computed in a pass of their own from q = r / h, against the
+    kernel's own W and dW/dr / r, for every kernel: to 1e-13 of the largest value, the
+    particle itself (r = 0: W(0), W'/r taken as 0) included."""
+    kind = KERNEL_IDS[name]
+    h = smoothing_length(kind, R_E)
+    x = random_points(np.random.default_rng(5), 300, (0.0, 0.0), (0.5, 0.5))
+    pairs = find_pairs(x, x, R_E, h, kind, Box.open())
+    r = pairs.r
+    expected_w = np.array([w(float(q), h, kind) for q in r])
+    expected_f = np.array([dwdr(float(q), h, kind) / q if q > 0 else 0.0 for q in r])
+    assert (r == 0).any() and (r > 0.9 * R_E).any()
+    assert np.abs(pairs.w - expected_w).max() <= 1e-13 * np.abs(expected_w).max()
+    assert np.abs(pairs.f - expected_f).max() <= 1e-13 * np.abs(expected_f).max()

@@ -23,15 +23,15 @@ def _pow4(t):
 
 
 @numba.njit(cache=True, inline="always")
-def w_dwdr(r, h, kind):
-    """W(r, h) and dW/dr together: quintic spline (Morris 1997), Wendland C2, or cubic spline,
-    normalised in 2D; dW/dr is negative inside the support, zero outside and at r = 0.
+def shape(q, kind):
+    """The kernel's shape s(q) and ds/dq at q = r / h, W = norm(h) s and dW/dr = norm(h) / h ds/dq:
+    quintic spline (Morris 1997), Wendland C2, or cubic spline; ds/dq is negative inside the
+    support, zero outside and at q = 0.
 
     One function for both, with powers written as products, compiles to code without branches
     (numba turns x ** n into a call of pow(), and two separate functions into branches that a
     neighbour search, visiting distances in no order, mispredicts half the time).
     """
-    q = r / h
     if kind == QUINTIC:
         if q >= 3.0:
             return 0.0, 0.0
@@ -43,23 +43,38 @@ def w_dwdr(r, h, kind):
         if q < 1.0:
             c = 1.0 - q
             s, d = s + 15.0 * _pow4(c) * c, d - 75.0 * _pow4(c)
-        k = 7.0 / (478.0 * math.pi * h * h)
-        return k * s, k / h * d
+        return s, d
     if kind == WENDLAND2:
         if q >= 2.0:
             return 0.0, 0.0
         t = 1.0 - 0.5 * q
-        k = 7.0 / (4.0 * math.pi * h * h)
         # d/dq [t^4 (2q+1)] = -2 t^3 (2q+1) + 2 t^4 = -5 q t^3
-        return k * _pow4(t) * (2.0 * q + 1.0), k / h * (-5.0 * q * t * t * t)
+        return _pow4(t) * (2.0 * q + 1.0), -5.0 * q * t * t * t
     # cubic spline
     if q >= 2.0:
         return 0.0, 0.0
-    k = 10.0 / (7.0 * math.pi * h * h)
     if q < 1.0:
-        return k * (1.0 - 1.5 * q * q + 0.75 * q * q * q), k / h * (-3.0 * q + 2.25 * q * q)
+        return 1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q
     b = 2.0 - q
-    return k * 0.25 * b * b * b, -k / h * 0.75 * b * b
+    return 0.25 * b * b * b, -0.75 * b * b
+
+
+@numba.njit(cache=True, inline="always")
+def norm(h, kind):
+    """The 2D normalisation of shape(): W integrates to 1 over the plane."""
+    if kind == QUINTIC:
+        return 7.0 / (478.0 * math.pi * h * h)
+    if kind == WENDLAND2:
+        return 7.0 / (4.0 * math.pi * h * h)
+    return 10.0 / (7.0 * math.pi * h * h)
+
+
+@numba.njit(cache=True, inline="always")
+def w_dwdr(r, h, kind):
+    """W(r, h) and dW/dr together (shape())."""
+    s, d = shape(r / h, kind)
+    k = norm(h, kind)
+    return k * s, k / h * d
 
 
 @numba.njit(cache=True, inline="always")

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import RunFailure
 from .indexing import U
-from .kernels import w_dwdr
+from .kernels import norm, shape
 
 
 @dataclass(frozen=True)
@@ -155,12 +155,16 @@ def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill
 @numba.njit(cache=True, parallel=True)
 def _kernel_values(h, kind, xij, ww, ff):
     """W and W'/r of every pair: a pass of its own, which compiles to code without branches
-    (inside the search's loop it would not)."""
+    (inside the search's loop it would not). W'/r = norm / h^2 s'(q) / q: one division a pair,
+    q = r / h taken as r times 1 / h."""
+    inv_h = 1.0 / h
+    k = norm(h, kind)
+    kf = k * inv_h * inv_h
     for p in numba.prange(xij.shape[0]):
-        r = np.sqrt(xij[p, 0] * xij[p, 0] + xij[p, 1] * xij[p, 1])
-        wk, dk = w_dwdr(r, h, kind)
-        ww[p] = wk
-        ff[p] = dk / r if r > 0.0 else 0.0
+        q = np.sqrt(xij[p, 0] * xij[p, 0] + xij[p, 1] * xij[p, 1]) * inv_h
+        s, d = shape(q, kind)
+        ww[p] = k * s
+        ff[p] = kf * d / q if q > 0.0 else 0.0
 
 
 @numba.njit(cache=True, parallel=True)
