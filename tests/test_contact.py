@@ -11,6 +11,7 @@ from igcbsph.bodies.contact import (
     ContactSettings,
     damping_ratio,
     restitution,
+    starting_contacts,
     totals,
 )
 from igcbsph.bodies.rigid import Body, mass_properties
@@ -366,3 +367,31 @@ def test_the_rolling_couple_keeps_angular_momentum():
         touched += any(c.other != 0 for c in found)
     assert touched > 20
     assert abs(angular() - l0) < 1e-12 * scale
+
+
+def test_two_held_bodies_do_not_touch_until_one_is_released():
+    """Two disks held in place 0.01 m apart, within a gap of 0.03 m, exert no contact on each
+    other while both are held (a contact force there would only wait for the release), and the
+    set-up check names the pair as starting within the gap. From the first release on they
+    touch, and the released disk is pushed away from the held one."""
+    parts = [floor()]
+    a = add_body(parts, disk((0.3, 0.2), 0.05, 0.01), 1000.0)
+    b = add_body(parts, disk((0.41, 0.2), 0.05, 0.01), 1000.0)
+    a.release, b.release = 0.01, 0.5
+    settings = ContactSettings(gap=0.03)
+    contacts = Contacts(settings)
+    pairs = starting_contacts(parts, [a, b], settings, DT)
+    assert [(body, other) for body, other, _ in pairs] == [(a.name, b.name)]
+    assert 0.0 < pairs[0][2] < 0.03
+    t = 0.0
+    while t < a.release - 0.5 * DT:
+        for body in (a, b):
+            body.hold(t)
+        found, _ = step(contacts, parts, [a, b], g=np.zeros(2))
+        assert not found
+        t += DT
+    for body in (a, b):
+        body.hold(t)
+    found, _ = step(contacts, parts, [a, b], g=np.zeros(2))
+    assert [(c.body, c.other) for c in found] == [(a.part, b.part)]
+    assert found[0].force[0] < 0.0 and a.v[0] < 0.0 and b.v[0] == 0.0

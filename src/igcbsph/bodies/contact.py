@@ -268,11 +268,12 @@ class Contacts:
             shape = self._shapes[k] = _Shape(part)
         return shape
 
-    def forces(self, parts, bodies, dt):
+    def forces(self, parts, bodies, dt, held_too=False):
         """Contact forces (list of ContactForce) of every touching pair with a free body, from
         the parts' current states; the tangential springs advance by dt, so call once a step.
         parts: the Boundary's parts; bodies: the Body of every part with no motion (more may
-        be given; a part with a motion is a wall, whatever moves it)."""
+        be given; a part with a motion is a wall, whatever moves it). Two bodies both held
+        (before their release) do not touch, as two walls do not, unless held_too."""
         of_part = {b.part: b for b in bodies}
         gap = self.settings.gap
         outlines = [_Outline(k, p, self._shape(k, p), gap) for k, p in enumerate(parts)]
@@ -282,6 +283,8 @@ class Contacts:
                 body, other = (a, b) if parts[a].motion is None else (b, a)
                 if parts[body].motion is not None:
                     continue  # two walls
+                if not held_too and other in of_part and not (of_part[body].active.any() or of_part[other].active.any()):
+                    continue  # two held bodies
                 oa, ob = outlines[a], outlines[b]
                 if np.any(oa.hi < ob.lo) or np.any(ob.hi < oa.lo):
                     continue
@@ -386,3 +389,11 @@ class Contacts:
             spring_r = math.copysign(cap, spring_r)  # rolling: the largest couple, held by the spring
             return spring_r, spring_r
         return spring_r, spring_r - 2.0 * ROLLING_DAMPING * math.sqrt(k_r * inertia) * omega_r
+
+
+def starting_contacts(parts, bodies, settings: ContactSettings, dt):
+    """(body, other, overlap) by name for the pairs that touch at the start (closer than the
+    gap), where a body of the pair is held: the contact pushes from its release on."""
+    held = {b.part for b in bodies if b.release > 0.0}
+    found = Contacts(settings).forces(parts, bodies, dt, held_too=True)
+    return [(parts[f.body].name, parts[f.other].name, f.overlap) for f in found if f.body in held or f.other in held]

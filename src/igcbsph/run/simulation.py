@@ -14,6 +14,7 @@ from ..config.schema import to_dict
 from ..errors import CaseError, RunFailure
 from ..setup.build import build_model
 from ..setup.checks import (
+    check_contact_gaps,
     check_inside_domain,
     check_time_step,
     check_wall_condition,
@@ -114,6 +115,7 @@ class Simulation:
             self.limits = time_step_limits(cfg, self.model)
             check_time_step(cfg, self.limits, self.log)
             check_wall_condition(cfg, self.log)
+            check_contact_gaps(self.model, cfg.time.dt, self.log)
             if self.model.removed_at_setup:
                 self.log.info(f"{self.model.removed_at_setup} particles inside a body or inside or within l0/2 of a wall removed at set-up")
 

@@ -96,3 +96,17 @@ def check_regions_in_tanks(cfg):
                     f"fluid.region[{k}]: ({a[0]:g}, {a[1]:g})-({b[0]:g}, {b[1]:g}) reaches outside the tank "
                     f"'{w.name}' (inside ({lo[0]:g}, {lo[1]:g})-({hi[0]:g}, {hi[1]:g}))"
                 )
+
+
+def check_contact_gaps(model, dt, log):
+    """A held body that starts within the contact gap of a part is pushed by that contact the
+    moment the pair's first body is released, as if it had been dropped into it: a warning."""
+    if not model.contacts:
+        return
+    from ..bodies.contact import starting_contacts
+
+    gap = model.contacts.settings.gap
+    for body, other, overlap in starting_contacts(model.boundary.parts, model.dynamic_bodies, model.contacts.settings, dt):
+        log.warning(f"body '{body}' starts {max(gap - overlap, 0.0):.3g} m from '{other}', within contact.gap = {gap:.3g} m, "
+                    "and one of them is held: the contact pushes them apart from the release on; "
+                    "start them farther apart, or lower contact.gap")
