@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from ..bodies.contact import starting_contacts
 from ..errors import CaseError, RunFailure
 
 
@@ -103,8 +104,6 @@ def check_contact_gaps(model, dt, log):
     moment the pair's first body is released, as if it had been dropped into it: a warning."""
     if not model.contacts:
         return
-    from ..bodies.contact import starting_contacts
-
     gap = model.contacts.settings.gap
     for body, other, overlap in starting_contacts(model.boundary.parts, model.dynamic_bodies, model.contacts.settings, dt):
         log.warning(f"body '{body}' starts {max(gap - overlap, 0.0):.3g} m from '{other}', within contact.gap = {gap:.3g} m, "
