@@ -69,7 +69,7 @@ def _row(i, start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_v
 def _poisson_matrix(start, j, f, m, unknown, wstart, wk, wcoef, g_ptr, g_col, g_val, extra, chunks):
     """CSR of (4) over the unknown particles (row order kept) by _row, in two sweeps (count,
     fill) over at most `chunks` chunks of rows; every row is built alone, so the matrix does not
-    depend on the thread count."""
+    depend on the thread count. A row without walls is counted without being built."""
     n_all = len(start) - 1
     local = -np.ones(n_all, dtype=np.int64)
     rows = np.empty(n_all, dtype=np.int64)
@@ -91,7 +91,14 @@ def _poisson_matrix(start, j, f, m, unknown, wstart, wk, wcoef, g_ptr, g_col, g_
         cols = np.empty(longest, dtype=np.int64)
         vals = np.empty(longest)
         for r in range(c * nu // nchunk, (c + 1) * nu // nchunk):
-            counts[r + 1] = _row(rows[r], start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_val, extra,
+            i = rows[r]
+            if wstart[i + 1] == wstart[i]:  # a fluid row: the diagonal and its unknown neighbours
+                n = 1
+                for p in range(U(start[i]), U(start[i + 1])):
+                    n += unknown[U(j[p])]
+                counts[r + 1] = n
+                continue
+            counts[r + 1] = _row(i, start, j, f, m, unknown, local, wstart, wk, wcoef, g_ptr, g_col, g_val, extra,
                                  mark, cols, vals, 0)
     for r in range(nu):
         counts[r + 1] += counts[r]
