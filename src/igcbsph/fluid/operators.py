@@ -2,9 +2,10 @@
 
 Index convention: i is the particle the sum is for, j its neighbour (the array j of the pairs;
 in a loop jj = U(j[p]) is the neighbour's index, unsigned as p is (indexing); k is kept for
-integration points); pair p runs over start[i] <= p < start[i+1] with x_ij = x_i - x_j, w = W_ij and f = W'(r_ij)/r_ij, so that
-grad_i W_ij = x_ij f and (x_ij . grad_i W_ij) / |x_ij|^2 = f. Each function returns the fluid
-part; the walls add their own part.
+integration points); pair p runs over start[i] <= p < start[i+1] with x_ij = x_i - x_j,
+w = W_ij and f = W'(r_ij)/r_ij, so that grad_i W_ij = x_ij f and
+(x_ij . grad_i W_ij) / |x_ij|^2 = f. Each function returns the fluid part; the walls add their
+own part.
 """
 
 import numba

@@ -98,7 +98,7 @@ class Boundary:
         keys = [(p.state.c.copy(), p.state.theta, p.state.v.copy(), p.state.omega, p.state.a.copy(), p.state.alpha)
                 for p in self.parts]
         first = self.x is None
-        moved = [first or i not in self.placed or not all(np.array_equal(u, w) for u, w in zip(self.placed[i], key))
+        moved = [i not in self.placed or not all(np.array_equal(u, w) for u, w in zip(self.placed[i], key))
                  for i, key in enumerate(keys)]
         if not any(moved):
             return

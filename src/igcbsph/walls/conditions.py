@@ -64,10 +64,11 @@ def ghost_rows(c, x, vol, B, gpairs, gwpairs, fit_needed, static=None, lists=Non
         out = B.xg - B.s
         centre = B.s + WALL_FIT_CENTRE * c.l0 * out / np.linalg.norm(out, axis=1)[:, None]
         cq = lists["centre"].pairs(centre, x) if lists else find_pairs(centre, x, c.r_e, c.h, c.kernel, c.box)
-        cw = static.get("centre_wall") if static is not None else None
-        if cw is None and lists and static is None:
+        if static is not None and "centre_wall" in static:
+            cw = static["centre_wall"]
+        elif static is None and lists:
             cw = lists["centre_wall"].pairs(centre, B.x)
-        elif cw is None:
+        else:
             cw = find_pairs(centre, B.x, c.r_e, c.h, c.kernel, c.box)
             if static is not None:
                 static["centre_wall"] = cw
