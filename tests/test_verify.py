@@ -4,6 +4,7 @@ The cases themselves run at the quick level in test_verify_cases.py."""
 import math
 import tomllib
 from importlib import resources
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from igcbsph import config, example
 from igcbsph.config.case import dumps
 from igcbsph.verify import Check, Outcome, report
 from igcbsph.verify import reference as ref
-from igcbsph.verify.cases import CASES
+from igcbsph.verify.cases import CASES, _draft_ratio
 from igcbsph.verify.runner import case_file
 
 REFERENCE_FILES = sorted(p.name for p in (resources.files("igcbsph.verify") / "reference").iterdir() if p.name.endswith(".csv"))
@@ -56,6 +57,33 @@ def test_archimedes_draft_of_a_disk():
     theta = 2 * math.acos(1 - d / 0.05)
     assert 0.5 * 0.05**2 * (theta - math.sin(theta)) == pytest.approx(0.8 * math.pi * 0.05**2, rel=1e-12)
     assert d / 0.05 == pytest.approx(1.4919, abs=1e-4)
+
+
+def _area_below(corners, level):
+    """Area of a convex polygon below y = level: the polygon clipped by the half-plane, shoelace."""
+    kept = []
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        if a[1] <= level:
+            kept.append(a)
+        if (a[1] - level) * (b[1] - level) < 0:
+            kept.append(a + (level - a[1]) / (b[1] - a[1]) * (b - a))
+    x, y = np.array(kept).T
+    return 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.05, -0.14, 0.2])
+def test_a_tilted_boxs_draft_ratio_is_its_area_under_water_over_archimedes(theta):
+    """The three-body case reads a floating box's draft along its own axis: times its width it is
+    the area under a horizontal water line while the line crosses both sides, whatever the
+    angle. Against the rectangle's corners clipped by the water line, to round-off."""
+    w, h, rho_b, rho_w = 0.16, 0.08, 800.0, 1000.0
+    spec = SimpleNamespace(density=rho_b, mesh=SimpleNamespace(type="box", size=(w, h)))
+    c, s = math.cos(theta), math.sin(theta)
+    for y in (-0.02, -0.012, 0.0):
+        corners = np.array([[c * px - s * py, s * px + c * py + y] for px, py in
+                            [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]])
+        exact = _area_below(corners, 0.0) / (rho_b / rho_w * w * h)
+        assert _draft_ratio(spec, np.array([0.0]), np.array([y]), np.array([theta]), rho_w) == pytest.approx(exact, rel=1e-12)
 
 
 def test_standing_wave_frequency_and_its_limits():

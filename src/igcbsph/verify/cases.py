@@ -724,50 +724,65 @@ def sinking_disk(ctx):
     ctx.save(fig, "force")
 
 
+def _half_width(spec):
+    """The largest horizontal reach of a body's mesh from its centroid, whatever its angle."""
+    return spec.mesh.radius if spec.mesh.type == "disk" else 0.5 * math.hypot(*spec.mesh.size)
+
+
+def _draft_ratio(spec, level, y, theta, rho_w):
+    """Draft over Archimedes' for a floating disk or box at centroid height y and angle theta under
+    the free surface at level: for a box, the depth of the water line along its own axis, which
+    times its width is the area under water while the line crosses both sides."""
+    if spec.mesh.type == "disk":
+        return np.mean(level - (y - spec.mesh.radius)) / ref.floating_draft(spec.mesh.radius, spec.density / rho_w)
+    height = spec.mesh.size[1]
+    return np.mean(0.5 * height + (level - y) / np.cos(theta)) / (spec.density / rho_w * height)
+
+
 @case("three_bodies", "Three bodies", "Archimedes' drafts for the two that float; (rho_b - rho_w) g A on the floor for the heavy one",
-      known_failure="the floating two still heave by more than 0.25 l0 at 8 s, and the light disk floats deeper than "
-                    "Archimedes by more than 2 % at l0 = 0.01", minutes=9, quick=False)
+      minutes=30, quick=False)
 def three_bodies(ctx):
     """A disk of 500 kg/m^3, a box of 800 and a disk of 1500 dropped at staggered times into one
-    tank (examples/three_bodies.toml) float, collide and sink. Over the last second: the drafts of
-    the two that float (the mean free surface as in the paper's case, from the columns more than
-    0.15 m from every body) against Archimedes', the floor's force on the heavy disk against its
-    weight less its buoyancy, how far each moves; and the momentum balance at every step. Full
-    level only: the disks' cells are set in the case file, so a coarser fluid saves little."""
-    l0, dt = 0.01, 1e-3
-    sets = {"fluid.spacing": l0, "time.dt": dt, "output.every": 0.1}
-    cfg = ctx.case("three_bodies.toml", sets)
-    end = cfg.time.end
-    columns = [x for x in np.arange(0.5 * l0, 0.8, l0) if 0.05 <= x <= 0.75]
+    tank (examples/three_bodies.toml) float, collide and sink, at the example's own resolution.
+    The drops set the tank's first sloshing mode going (period T1 = 2 pi / omega, omega^2 =
+    g k tanh(k H), k = pi / L), which the viscosity damps over tens of seconds; the floating
+    bodies ride it to the end. So the drafts are averaged over the last two periods T1, where
+    the mode's heave cancels from the mean (over one second it does not), against Archimedes',
+    with the mean free surface from the columns more than 0.05 m clear of every body; rest is
+    the position averaged over one period, which must move less than l0 from the period
+    before (the bodies ride the sloshing and do not drift). Also: the floor's force on the heavy
+    disk over the last second against its weight less its buoyancy, every body touching another
+    at some step, and the momentum balance at every step."""
+    cfg = ctx.case("three_bodies.toml", {})
+    l0, dt, end, rho_w, g = cfg.fluid.spacing, cfg.time.dt, cfg.time.end, cfg.fluid.density, gravity(cfg)
+    length, depth = cfg.fluid.region[0].size
+    period = 2.0 * math.pi / ref.standing_wave_frequency(g, math.pi / length, depth)
+    span = 2.0 * period
+    columns = [x for x in np.arange(0.5 * l0, length, l0) if 0.05 <= x <= length - 0.05]
+    reach = {spec.name: _half_width(spec) + 0.05 for spec in cfg.body}
     levels, residual = [], []
 
     def step(sim):
         change, expected, scale = audited_step(cfg, sim.model, sim.step)
         residual.append(float(np.abs(change - expected).max() / scale))
         model = sim.model
-        if model.time >= end - 1.0 - 1e-9 and model.step % every(0.05, dt) == 0:
+        if model.time >= end - span - 1e-9 and model.step % every(0.05, dt) == 0:
             x, y = model.particles.x[:, 0], model.particles.x[:, 1]
-            clear = [c for c in columns if all(abs(c - b.x[0]) > 0.15 for b in model.dynamic_bodies)]
+            clear = [c for c in columns if all(abs(c - b.x[0]) > reach[b.name] for b in model.dynamic_bodies)]
             tops = [y[np.abs(x - c) < 0.5 * l0].max() for c in clear if np.any(np.abs(x - c) < 0.5 * l0)]
             levels.append((model.time, np.median(tops) + 0.5 * l0))
 
-    _, model = ctx.simulate(f"l0 = {l0:g}", "three_bodies.toml", sets, step=step)
+    _, model = ctx.simulate(f"l0 = {l0:g}", "three_bodies.toml", {}, step=step)
     res = _results(ctx)
     t_level, level = np.array(levels).T
-    rho_w, g = cfg.fluid.density, gravity(cfg)
     for spec in cfg.body:
         b = res.bodies[spec.name]
-        last = b.time > b.time[-1] - 1.0
-        moved = np.hypot(np.ptp(b.x[last]), np.ptp(b.y[last])) / l0
-        ctx.check(f"movement over the last second / l0, {spec.name}", moved, 0.25, 0.25)
+        last, before = b.time > b.time[-1] - period, (b.time > b.time[-1] - 2 * period) & (b.time <= b.time[-1] - period)
+        drift = math.hypot(b.x[last].mean() - b.x[before].mean(), b.y[last].mean() - b.y[before].mean()) / l0
+        ctx.check(f"drift of the position averaged over a period T1, over the last one / l0, {spec.name}", drift, 1.0, 1.0)
         if spec.density < rho_w:
-            lowest = np.interp(t_level, b.time, b.y) - (spec.mesh.radius if spec.mesh.type == "disk" else 0.5 * spec.mesh.size[1])
-            if spec.mesh.type == "disk":
-                archimedes = ref.floating_draft(spec.mesh.radius, spec.density / rho_w)
-            else:
-                archimedes = spec.density / rho_w * spec.mesh.size[1]
-            ctx.check(f"|mean draft / Archimedes' draft - 1|, last second, {spec.name}",
-                      abs(np.mean(level - lowest) / archimedes - 1.0), 0.02, 0.02, "%")
+            ratio = _draft_ratio(spec, level, np.interp(t_level, b.time, b.y), np.interp(t_level, b.time, b.theta), rho_w)
+            ctx.check(f"|mean draft / Archimedes' draft - 1|, last two periods T1, {spec.name}", abs(ratio - 1.0), 0.02, 0.02, "%")
         else:
             body = next(x for x in model.dynamic_bodies if x.name == spec.name)
             expected = (spec.density - rho_w) * g * body.mass / spec.density
@@ -775,6 +790,10 @@ def three_bodies(ctx):
             on = contact.time > contact.time[-1] - 1.0
             ctx.check(f"|mean floor force over the last second / ((rho_b - rho_w) g A) - 1|, {spec.name}",
                       abs(contact.fy[on].mean() / expected - 1.0), 0.02, 0.02, "%")
+    names = {spec.name for spec in cfg.body}
+    touched = {name for key in res.contacts for name in key.split(" / ") if set(key.split(" / ")) <= names}
+    ctx.check("bodies that never touched another body", len(names - touched), 0, 0)
+    ctx.note(f"T1 = {period:.3f} s; the drafts from {len(levels)} levels over the last {span:.2f} s")
     ctx.check("largest relative momentum residual of a step", max(residual), 1e-10, 1e-10)
     fig, ax = plt.subplots(figsize=(6, 3.5))
     for name, b in res.bodies.items():
