@@ -225,7 +225,7 @@ class PairBuffers:
         if n > self.capacity:
             self.capacity = int(self.HEADROOM * n) + 1
             c = self.capacity
-            self.j, self.x_ij, self.w, self.f = np.empty(c, dtype=np.int64), np.empty((c, 2)), np.empty(c), np.empty(c)
+            self.j, self.x_ij, self.w, self.f = np.empty(c, dtype=np.int32), np.empty((c, 2)), np.empty(c), np.empty(c)
         return self.j[:n], self.x_ij[:n], self.w[:n], self.f[:n]
 
 
@@ -259,7 +259,7 @@ def _sweeps(xq, xs, r_e, box, exclude_self, take):
     grid = (origin, size, ncell, *_bin(xs, origin, size, ncell, box.periodic))
     args = (xq, xs, float(r_e), box.length, box.periodic, exclude_self, grid)
     start = np.zeros(len(xq) + 1, dtype=np.int64)
-    counts = _search(*args, False, start, np.empty(0, dtype=np.int64), np.empty((0, 2)))
+    counts = _search(*args, False, start, np.empty(0, dtype=np.int32), np.empty((0, 2)))
     np.cumsum(counts, out=start[1:])
     j, x_ij = take(int(start[-1]))
     _search(*args, True, start, j, x_ij)
@@ -286,7 +286,7 @@ class _taker:
 
     def __call__(self, n):
         if self.buffers is None:
-            self.j, self.x_ij, self.w, self.f = np.empty(n, dtype=np.int64), np.empty((n, 2)), np.empty(n), np.empty(n)
+            self.j, self.x_ij, self.w, self.f = np.empty(n, dtype=np.int32), np.empty((n, 2)), np.empty(n), np.empty(n)
         else:
             self.j, self.x_ij, self.w, self.f = self.buffers.take(n)
         return self.j, self.x_ij
@@ -355,7 +355,7 @@ class NeighbourList:
         wrap = (b.length[0] if b.periodic[0] else 0.0, b.length[1] if b.periodic[1] else 0.0)
         args = (xq, xs, self.cstart, self.cj, self.r_e * self.r_e, wrap)
         start = np.zeros(len(xq) + 1, dtype=np.int64)
-        np.cumsum(_kept(*args, False, start, np.empty(0, dtype=np.int64), np.empty((0, 2))), out=start[1:])
+        np.cumsum(_kept(*args, False, start, np.empty(0, dtype=np.int32), np.empty((0, 2))), out=start[1:])
         j, x_ij = take(int(start[-1]))
         _kept(*args, True, start, j, x_ij)
         _kernel_values(self.h, self.kind, x_ij, take.w, take.f)
