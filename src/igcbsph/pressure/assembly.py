@@ -102,7 +102,7 @@ def _poisson_matrix(start, j, f, m, unknown, wstart, wk, wcoef, g_ptr, g_col, g_
                                  mark, cols, vals, 0)
     for r in range(nu):
         counts[r + 1] += counts[r]
-    indices = np.empty(counts[nu], dtype=np.int64)
+    indices = np.empty(counts[nu], dtype=np.int32)  # the CSR scipy keeps: columns < 2^31
     data = np.empty(counts[nu])
     for c in numba.prange(nchunk):
         mark = -np.ones(n_all, dtype=np.int64)
