@@ -113,15 +113,21 @@ def pressure_acceleration_difference(start, j, x_ij, f, m, rho, p_):
 def gradient_vector(start, j, x_ij, f, m, rho, u):
     """grad u_i = 1/rho_i sum_j m_j (u_j - u_i) (x) grad_i W_ij (for the shifting correction)."""
     n = len(start) - 1
-    g = np.zeros((n, 2, 2))
+    g = np.empty((n, 2, 2))
     for i in numba.prange(n):
+        # the sums in scalars, which stay in registers (the array's entries would be stored
+        # back at every pair), added in the same order
+        g00 = g01 = g10 = g11 = 0.0
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             v = m[jj] * f[p] / rho[i]
-            for a in range(2):
-                du = u[jj, a] - u[i, a]
-                g[i, a, 0] += v * du * x_ij[p, 0]
-                g[i, a, 1] += v * du * x_ij[p, 1]
+            du = u[jj, 0] - u[i, 0]
+            g00 += v * du * x_ij[p, 0]
+            g01 += v * du * x_ij[p, 1]
+            du = u[jj, 1] - u[i, 1]
+            g10 += v * du * x_ij[p, 0]
+            g11 += v * du * x_ij[p, 1]
+        g[i, 0, 0], g[i, 0, 1], g[i, 1, 0], g[i, 1, 1] = g00, g01, g10, g11
     return g
 
 
