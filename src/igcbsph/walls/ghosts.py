@@ -94,5 +94,7 @@ def interpolation(pairs, n_fluid, vol, kernel_sum, mode, beta, at=None, gain=(np
     normal = np.zeros((K, 2)) if normal is None else np.ascontiguousarray(normal, dtype=np.float64)
     lo, hi = float(spread[0]), float(spread[1])
     data, linear = _weights(pairs.start, pairs.j, pairs.x_ij, pairs.w, vol, kernel_sum, mode, beta, at, float(gain[0]), float(gain[1]) + 1e-12, normal, lo, max(hi, lo + 1e-12) if hi > 0 else 0.0)
-    G = sp.csr_matrix((data, pairs.j, pairs.start), shape=(K, n_fluid))
+    # j copied: scipy keeps int32 indices as given, and G must not share the pair buffers (which
+    # the next search overwrites, and which scipy's in-place sorts would reorder)
+    G = sp.csr_matrix((data, pairs.j.copy(), pairs.start), shape=(K, n_fluid))
     return G, linear
