@@ -5,6 +5,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+import scipy.sparse as sp
 
 from ..errors import RunFailure
 from .indexing import U
@@ -52,6 +53,12 @@ class Pairs:
     @property
     def count(self):
         return self.start[1:] - self.start[:-1]
+
+    def matrix(self, values, n_sources):
+        """The (queries x sources) CSR matrix of values on the pairs. It holds its own copy of j:
+        scipy keeps int32 indices as given, and the pair buffer is overwritten by the next search
+        and would be reordered by scipy's in-place sorts."""
+        return sp.csr_matrix((values, self.j.copy(), self.start), shape=(len(self.start) - 1, n_sources))
 
 
 @numba.njit(cache=True)

@@ -176,7 +176,7 @@ def assemble(c, P, pairs, unknown, rhs, mirror, wpairs=None, area=None, G_p=None
         wq = wpairs
         rho_i = P.rho[np.repeat(np.arange(P.n), np.diff(wq.start))]
         wcoef = -2.0 * rho_i * area[wq.j] * wq.f
-        wall = sp.csr_matrix((wcoef, wq.j.copy(), wq.start), shape=(P.n, len(area)))  # not sharing the pair buffer
+        wall = wq.matrix(wcoef, len(area))
         b += wall @ offset
         weight += c.rho0 * op.coefficient_sum(wq.start, wq.j, wq.f, area)  # the same sum, areas for masses
     extra = None

@@ -791,7 +791,7 @@ def three_bodies(ctx):
             ctx.check(f"|mean floor force over the last second / ((rho_b - rho_w) g A) - 1|, {spec.name}",
                       abs(contact.fy[on].mean() / expected - 1.0), 0.02, 0.02, "%")
     names = {spec.name for spec in cfg.body}
-    touched = {name for key in res.contacts for name in key.split(" / ") if set(key.split(" / ")) <= names}
+    touched = set().union(*(pair for pair in (set(key.split(" / ")) for key in res.contacts) if pair <= names))
     ctx.check("bodies that never touched another body", len(names - touched), 0, 0)
     ctx.note(f"T1 = {period:.3f} s; the drafts from {len(levels)} levels over the last {span:.2f} s")
     ctx.check("largest relative momentum residual of a step", max(residual), 1e-10, 1e-10)

@@ -6,7 +6,6 @@ holds no fluid particle has an empty row: p_g = 0 and u_g = v_wall there.
 
 import numba
 import numpy as np
-import scipy.sparse as sp
 
 SHEPARD, MLS, HYBRID = 0, 1, 2
 GHOST_IDS = {"shepard": SHEPARD, "mls": MLS, "hybrid": HYBRID}
@@ -94,7 +93,5 @@ def interpolation(pairs, n_fluid, vol, kernel_sum, mode, beta, at=None, gain=(np
     normal = np.zeros((K, 2)) if normal is None else np.ascontiguousarray(normal, dtype=np.float64)
     lo, hi = float(spread[0]), float(spread[1])
     data, linear = _weights(pairs.start, pairs.j, pairs.x_ij, pairs.w, vol, kernel_sum, mode, beta, at, float(gain[0]), float(gain[1]) + 1e-12, normal, lo, max(hi, lo + 1e-12) if hi > 0 else 0.0)
-    # j copied: scipy keeps int32 indices as given, and G must not share the pair buffers (which
-    # the next search overwrites, and which scipy's in-place sorts would reorder)
-    G = sp.csr_matrix((data, pairs.j.copy(), pairs.start), shape=(K, n_fluid))
+    G = pairs.matrix(data, n_fluid)
     return G, linear
