@@ -139,6 +139,26 @@ def test_initial_guess_is_used(small_system):
     assert warm.converged and warm.iterations < cold.iterations
 
 
+
+def test_preconditioner_cache_keeps_the_amg_source_and_restores_old_and_new_states_bit_for_bit(small_system):
+    A, _, b = small_system
+    cache = pressure.PreconditionerCache(SolverSettings())
+    cache.solver(A)
+    bits = (cache.precond @ b).view(np.uint64)
+    state = cache.state()
+    # the matrix less its kernel tail, not a second whole matrix beside the step's own
+    assert len(state["data"]) < A.nnz and state["shape"].tolist() == list(A.shape)
+    new = pressure.PreconditionerCache(SolverSettings())
+    new.restore(state)
+    # a state from before the cache kept its source holds the whole matrix
+    old_state = {"data": A.data, "indices": A.indices, "indptr": A.indptr, "shape": np.array(A.shape),
+                 "age": state["age"], "first_iterations": state["first_iterations"]}
+    old = pressure.PreconditionerCache(SolverSettings())
+    old.restore(old_state)
+    for restored in (new, old):
+        assert np.array_equal((restored.precond @ b).view(np.uint64), bits)
+        assert restored.age == cache.age
+
 # -- a parabola: lap p = c with p = 0 on the top row ---------------------------------------------
 def test_poisson_column_gives_a_parabola():
     """A column periodic in x (12 l0 wide, 30 rows), p = 0 on the top row, lap p = c elsewhere.

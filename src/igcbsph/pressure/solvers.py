@@ -102,7 +102,10 @@ class PreconditionerCache:
     old hierarchy still preconditions it well, and its set-up is the costliest part of a solve.
 
     It is rebuilt when the system size changes, after `reuse` steps, or when a solve needs more
-    than twice the iterations of the first solve after the last rebuild.
+    than twice the iterations of the first solve after the last rebuild. What it keeps of the
+    matrix is the source the preconditioner was built from (source()): for AMG the matrix less
+    its kernel tail, which the hierarchy holds as its finest level anyway, rather than a second
+    whole matrix beside the step's own.
     """
 
     def __init__(self, settings):
@@ -111,7 +114,7 @@ class PreconditionerCache:
         self.size = -1
         self.age = 0
         self.first_iterations = None
-        self.matrix = None  # the matrix the preconditioner was built from (for checkpoints)
+        self.source = None  # what the preconditioner was built from (for checkpoints)
 
     def solver(self, matrix) -> Solver:
         settings = self.settings
@@ -123,11 +126,16 @@ class PreconditionerCache:
         if settings.solver == "direct" or (settings.backend == "scipy" and settings.preconditioner == "none"):
             return Solver(matrix, settings)  # a factorization is of this step's matrix alone
         if stale:
-            self.matrix = matrix.tocsr()
-            self.precond = preconditioner(self.matrix, settings.preconditioner, settings.backend, settings.solver)
-            self.size, self.age, self.first_iterations = matrix.shape[0], 0, None
+            self._build(source(matrix.tocsr(), settings.preconditioner, settings.solver))
+            self.age, self.first_iterations = 0, None
         self.age += 1
         return Solver(matrix, settings, self.precond)
+
+    def _build(self, src):
+        settings = self.settings
+        self.source = src
+        self.precond = preconditioner(src, settings.preconditioner, settings.backend, settings.solver, from_source=True)
+        self.size = src.shape[0]
 
     def report(self, iterations):
         """Iterations of this step's main solve: too many and the next step rebuilds."""
@@ -136,23 +144,25 @@ class PreconditionerCache:
         elif iterations > 2 * self.first_iterations + 2:
             self.age = self.settings.preconditioner_reuse
 
-
     def state(self) -> dict:
-        """What rebuilds this cache exactly: the matrix of the last rebuild, its age and iterations."""
-        if self.matrix is None:
+        """What rebuilds this cache exactly: the source of the last rebuild, its age and iterations."""
+        if self.source is None:
             return {}
-        A = self.matrix
+        A = self.source
         return {"data": A.data, "indices": A.indices, "indptr": A.indptr, "shape": np.array(A.shape),
-                "age": np.array(self.age), "first_iterations": np.array(-1 if self.first_iterations is None else self.first_iterations)}
+                "source": np.array(True), "age": np.array(self.age),
+                "first_iterations": np.array(-1 if self.first_iterations is None else self.first_iterations)}
 
     def restore(self, state: dict):
-        """The cache as state() saw it: the same matrix gives the same (deterministic) hierarchy."""
+        """The cache as state() saw it: the same source gives the same (deterministic) hierarchy.
+        A state without the "source" key holds the whole matrix (checkpoints written before the
+        cache kept its source): the source is taken from it."""
         if not state:
             return
-        self.matrix = sp.csr_matrix((state["data"], state["indices"], state["indptr"]), shape=tuple(state["shape"]))
         settings = self.settings
-        self.precond = preconditioner(self.matrix, settings.preconditioner, settings.backend, settings.solver)
-        self.size, self.age = self.matrix.shape[0], int(state["age"])
+        A = sp.csr_matrix((state["data"], state["indices"], state["indptr"]), shape=tuple(state["shape"]))
+        self._build(A if "source" in state else source(A, settings.preconditioner, settings.solver))
+        self.age = int(state["age"])
         first = int(state["first_iterations"])
         self.first_iterations = None if first < 0 else first
 
@@ -212,29 +222,36 @@ def sparsified(matrix, drop=AMG_DROP):
     return sp.csr_matrix((data[:nnz], indices[:nnz], indptr), shape=A.shape)
 
 
-def preconditioner(matrix, kind, backend="scipy", solver="bicgstab"):
-    """The preconditioner of kind for matrix: an operator M with M @ r ~ matrix^-1 r. Under the
-    'petsc' backend, a PETSc KSP set up with it (pressure.petsc), the AMG kinds from the matrix
-    less its kernel tail as here."""
+def source(matrix, kind, solver="bicgstab"):
+    """The matrix a preconditioner of kind is built from: for AMG the matrix less its kernel
+    tail (sparsified), else the matrix itself."""
+    return sparsified(matrix) if kind in ("amg", "sa-amg") and solver != "direct" else matrix
+
+
+def preconditioner(matrix, kind, backend="scipy", solver="bicgstab", from_source=False):
+    """The preconditioner of kind for matrix: an operator M with M @ r ~ matrix^-1 r; from_source:
+    matrix is already source(matrix, kind), as a PreconditionerCache keeps it. Under the 'petsc'
+    backend, a PETSc KSP set up with it (pressure.petsc), the AMG kinds from the matrix less its
+    kernel tail as here."""
+    src = matrix if from_source else source(matrix, kind, solver)
     if backend == "petsc":
-        tail = kind in ("amg", "sa-amg") and solver != "direct"
-        return petsc.Preconditioner(sparsified(matrix) if tail else matrix, kind, solver)
+        return petsc.Preconditioner(src, kind, solver)
     if kind == "none":
         return None
     if kind == "jacobi":
-        inv = 1.0 / matrix.diagonal()
-        return spla.LinearOperator(matrix.shape, matvec=lambda v: inv * v)
+        inv = 1.0 / src.diagonal()
+        return spla.LinearOperator(src.shape, matvec=lambda v: inv * v)
     if kind == "ilu":
         try:
-            ilu = spla.spilu(matrix.tocsc(), drop_tol=1e-4, fill_factor=10)
-            return spla.LinearOperator(matrix.shape, matvec=ilu.solve)
+            ilu = spla.spilu(src.tocsc(), drop_tol=1e-4, fill_factor=10)
+            return spla.LinearOperator(src.shape, matvec=ilu.solve)
         except RuntimeError:  # an exactly singular factor: AMG does not need one
             kind = "amg"
+            src = sparsified(src)
     import pyamg
 
-    coarse = sparsified(matrix)
     if kind == "sa-amg":
-        ml = pyamg.smoothed_aggregation_solver(coarse, symmetry="nonsymmetric", max_coarse=500, coarse_solver="splu")
+        ml = pyamg.smoothed_aggregation_solver(src, symmetry="nonsymmetric", max_coarse=500, coarse_solver="splu")
     else:  # classical Ruge-Stueben AMG: the cheaper set-up and fewer iterations here (benchmarks/)
-        ml = pyamg.ruge_stuben_solver(coarse, max_coarse=500, coarse_solver="splu")
+        ml = pyamg.ruge_stuben_solver(src, max_coarse=500, coarse_solver="splu")
     return multigrid.VCycle(ml).aslinearoperator()
