@@ -101,6 +101,13 @@ def test_fast_path_equals_brute_force(mesh, radius):
     # a tiny radius forces many bins and the fallback for most points: same answer
     for f, s in zip(closest_points(x, seg, radius / 50), slow):
         assert np.array_equal(f, s)
+    # without the fallback: the same answer within the radius, none beyond it
+    s_in, n_in, d_in = closest_points(x, seg, radius, beyond=False)
+    within = slow[2] <= radius
+    assert within.any() and (~within).any()
+    for f, s in zip((s_in, n_in, d_in), slow):
+        assert np.array_equal(f[within], s[within])
+    assert np.all(np.isinf(d_in[~within])) and np.all(np.isnan(s_in[~within])) and np.all(np.isnan(n_in[~within]))
 
 
 def test_normals_are_unit_and_point_into_the_wall():

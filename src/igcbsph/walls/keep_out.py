@@ -10,7 +10,7 @@ fast surge along a wall (the dam break) and at a body's water entry.
 import numpy as np
 
 from .motion import point_kinematics, tangential
-from .surface import closest_points, inside
+from .surface import closest_points, closest_points_brute, inside
 
 
 def keep_out(B, x, u, m, wpairs, r_e, gap, dt, reaction):
@@ -25,11 +25,16 @@ def keep_out(B, x, u, m, wpairs, r_e, gap, dt, reaction):
     for part in B.parts:
         seg = B.part_segments(part)
         xn = x[near]
-        s, n, dist = closest_points(xn, seg, search_radius=r_e)  # n = (x - s) / dist
+        # the points farther than r_e from the part's surface are left out of the search: unless
+        # they are inside it, they are not within a gap below r_e
+        s, n, dist = closest_points(xn, seg, search_radius=r_e, beyond=gap >= r_e)  # n = (x - s) / dist
         into = inside(xn, seg)
         bad = into | (dist < gap)
         if not bad.any():
             continue
+        deep = bad & np.isinf(dist)  # inside, farther than r_e from the surface
+        if deep.any():
+            s[deep], n[deep], dist[deep] = closest_points_brute(xn[deep], seg)
         idx = near[bad]
         # outward normal, from the surface into the fluid: x - s points inward for points inside
         n_out = np.where(into[bad, None], -n[bad], n[bad])

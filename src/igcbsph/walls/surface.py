@@ -170,7 +170,7 @@ def _bin_segments(seg, ox, oy, h, nbx, nby):
 
 
 @numba.njit(cache=True, parallel=True)
-def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items):
+def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items, beyond):
     k = x.shape[0]
     s = np.empty((k, 2))
     n = np.empty((k, 2))
@@ -192,6 +192,10 @@ def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items):
                         best, bj = d2, j
         # A segment within h of the point touches one of the 3x3 bins, so a hit within h is
         # the global minimum; otherwise nothing is that close and only brute force is sure.
+        if (bj < 0 or best > h * h) and not beyond:
+            s[i, 0] = s[i, 1] = n[i, 0] = n[i, 1] = np.nan
+            dw[i] = np.inf
+            continue
         if bj < 0 or best > h * h:
             bx, by, best, bj = _brute_one(px, py, seg)
         else:
@@ -208,13 +212,14 @@ def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items):
     return s, n, dw
 
 
-def closest_points(x, seg, search_radius=0.0):
+def closest_points(x, seg, search_radius=0.0, beyond=True):
     """Closest surface point s (K,2), inward unit normal n (K,2), distance d_w (K,).
 
     n = (x - s)/d_w points from the fluid into the wall for points inside the wall. With
     search_radius > 0 (e.g. r_e) the segments are binned on a grid of that size and only nearby
     bins are searched; points farther than that from every segment fall back to brute force, so
-    every point gets the exact answer either way.
+    every point gets the exact answer either way. beyond=False leaves those points out instead
+    (d_w = inf, s and n NaN): for a caller that needs only the points within the radius.
     """
     x = np.ascontiguousarray(x, dtype=np.float64).reshape(-1, 2)
     seg = np.ascontiguousarray(seg, dtype=np.float64).reshape(-1, 2, 2)
@@ -230,7 +235,7 @@ def closest_points(x, seg, search_radius=0.0):
     nbx = int((hi[0] - lo[0]) / h) + 1
     nby = int((hi[1] - lo[1]) / h) + 1
     start, items = _bin_segments(seg, lo[0], lo[1], h, nbx, nby)
-    return _closest_binned(x, seg, lo[0], lo[1], h, nbx, nby, start, items)
+    return _closest_binned(x, seg, lo[0], lo[1], h, nbx, nby, start, items, beyond)
 
 
 def inside(x, seg):
