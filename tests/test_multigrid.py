@@ -1,6 +1,7 @@
 """pressure.multigrid against what it replaces: the products against scipy's and the V-cycle
-against pyamg's own preconditioner, bit for bit on a Poisson matrix (4) of a run, and the same
-bits whatever the number of threads."""
+against pyamg's own preconditioner, bit for bit on a Poisson matrix (4) of a run; the hybrid
+Gauss-Seidel sweep of its large levels against its definition and as a smoother against pyamg's;
+and the same bits whatever the number of threads."""
 
 import numba
 import numpy as np
@@ -58,11 +59,77 @@ def test_the_same_bits_on_one_thread_and_on_all(paper_system):
     try:
         for threads in (1, numba.config.NUMBA_NUM_THREADS):
             numba.set_num_threads(threads)
-            runs.append((multigrid.residual(A, r, b), multigrid.VCycle(ml)(r)))
+            runs.append((multigrid.residual(A, r, b), multigrid.VCycle(ml)(r), multigrid.VCycle(ml, block_rows=500)(r)))
     finally:
         numba.set_num_threads(before)
     for one, many in zip(*runs):
         assert np.array_equal(bits(one), bits(many))
+
+
+def test_levels_smooth_in_blocks_from_two_blocks_of_rows():
+    assert multigrid.block_bounds(2 * multigrid.BLOCK_ROWS - 1) is None  # pyamg's serial sweep
+    assert multigrid.block_bounds(100, block_rows=30).tolist() == [0, 33, 66, 100]
+    assert multigrid.BLOCK_ROWS >= 12000  # every validation case and the main job: pyamg's sweeps
+
+
+def reference_hybrid_sweep(A, x, b, bounds, forward):
+    """The hybrid sweep by its definition, row by row in Python: Gauss-Seidel within a block,
+    the other blocks' values as the sweep found them."""
+    x = x.copy()
+    x_start = x.copy()
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        for i in range(lo, hi) if forward else range(hi - 1, lo - 1, -1):
+            s, diag = 0.0, 0.0
+            for q in range(A.indptr[i], A.indptr[i + 1]):
+                j = A.indices[q]
+                if j == i:
+                    diag = A.data[q]
+                else:
+                    s += A.data[q] * (x[j] if lo <= j < hi else x_start[j])
+            x[i] = (b[i] - s) / diag
+    return x
+
+
+def test_hybrid_sweep_is_gauss_seidel_within_blocks_and_their_start_values_across(paper_system):
+    A, b = paper_system
+    L = sparsified(A)[:600, :600].tocsr()
+    rng = np.random.default_rng(5)
+    x0, rhs = rng.standard_normal(600), b[:600]
+    for bounds in (np.array([0, 600]), np.array([0, 150, 380, 600])):
+        for forward in (True, False):
+            x = x0.copy()
+            multigrid._hybrid_gauss_seidel(L.indptr, L.indices, L.data, x, rhs, bounds, forward, np.empty(600))
+            assert np.array_equal(bits(x), bits(reference_hybrid_sweep(L, x0, rhs, bounds, forward)))
+    # one block is pyamg's sweep
+    x, y = x0.copy(), x0.copy()
+    multigrid._hybrid_gauss_seidel(L.indptr, L.indices, L.data, x, rhs, np.array([0, 600]), False, np.empty(600))
+    pyamg.amg_core.gauss_seidel(L.indptr, L.indices, L.data, y, rhs, 599, -1, -1)
+    assert np.array_equal(bits(x), bits(y))
+
+
+def test_hybrid_smoothing_contracts_nearly_as_pyamgs(paper_system):
+    """The V-cycle as a stationary iteration x <- x + M (b - A x) on the paper's system, its
+    4,000-row finest level in 8 blocks and the next in 2 (blocks far smaller than BLOCK_ROWS, so
+    more rows sit at a block's edge than in a real run): the residual falls per cycle by a factor
+    within 20 % of that with pyamg's serial sweeps (measured 0.0412 against 0.0360), and a
+    BiCGSTAB solve preconditioned by it meets 1e-8."""
+    import scipy.sparse.linalg as spla
+
+    A, b = paper_system
+    ml = pyamg.ruge_stuben_solver(sparsified(A), max_coarse=500, coarse_solver="splu")
+    factors = []
+    for block_rows in (multigrid.BLOCK_ROWS, 500):
+        vc = multigrid.VCycle(ml, block_rows=block_rows)
+        assert [bd is None for bd in vc.blocks] == ([True, True] if block_rows == multigrid.BLOCK_ROWS else [False, False])
+        x, res = np.zeros_like(b), []
+        for _ in range(8):
+            x = x + vc(b - A @ x)
+            res.append(np.linalg.norm(b - A @ x) / np.linalg.norm(b))
+        factors.append((res[-1] / res[2]) ** (1 / 5))
+        x, info = spla.bicgstab(A, b, rtol=1e-8, atol=0.0, M=vc.aslinearoperator())
+        assert info == 0 and np.linalg.norm(b - A @ x) <= 1e-8 * np.linalg.norm(b)
+    assert factors[0] < 0.05
+    assert factors[1] <= 1.2 * factors[0]
 
 
 def test_a_hierarchy_smoothing_otherwise_is_refused(paper_system):
