@@ -126,6 +126,7 @@ class PreconditionerCache:
         if settings.solver == "direct" or (settings.backend == "scipy" and settings.preconditioner == "none"):
             return Solver(matrix, settings)  # a factorization is of this step's matrix alone
         if stale:
+            self.precond = self.source = None  # the old hierarchy goes before the new one is built
             self._build(source(matrix.tocsr(), settings.preconditioner, settings.solver))
             self.age, self.first_iterations = 0, None
         self.age += 1
