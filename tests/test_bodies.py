@@ -170,7 +170,7 @@ def test_pressure_turns_no_round_body(rule):
     p_k = cfg.fluid.density * 9.8 * (H - B.x[:, 1])
     reaction = np.zeros((B.size, 2))
     wq = model.wpairs
-    wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, p_k, p, P.rho, P.m, reaction)
+    wop.pressure(wq.start, wq.j, wq.sep, wq.f, B.w, p_k, p, P.rho, P.m, reaction)
     fx, fy, moment = model.part_forces_from(reaction)[model.dynamic_bodies[0].part]
     weight = cfg.fluid.density * 9.8 * math.pi * 0.05**2  # the buoyancy, for scale
     assert 0.9 < fy / weight < 1.1
@@ -343,7 +343,7 @@ def test_the_couplings_linear_reactions_are_the_correctors(rule):
         p, q = rng.normal(size=P.n) * 100.0, rng.normal(size=B.size) * 100.0
         reaction = np.zeros((B.size, 2))
         wq = model.wpairs
-        wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, model.ghosts.G_p @ p + q, p, P.rho, P.m, reaction)
+        wop.pressure(wq.start, wq.j, wq.sep, wq.f, B.w, model.ghosts.G_p @ p + q, p, P.rho, P.m, reaction)
         forces = part_forces(B, reaction, None, {b.part for b in bodies}, model.c.normal_torque)
         expected = np.concatenate([forces[b.part] for b in bodies])
         got = wall.reactions(p, q)

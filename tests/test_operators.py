@@ -58,7 +58,7 @@ class Field:
 
     def div(self, u):
         q = self.pairs
-        return op.divergence(q.start, q.j, q.x_ij, q.f, self.m, self.rho, u)
+        return op.divergence(q.start, q.j, q.sep, q.f, self.m, self.rho, u)
 
     def lap_scalar(self, a):
         """(10) as the Poisson system takes it: its fluid matrix is -rho_i lap (pressure.assembly)."""
@@ -71,11 +71,11 @@ class Field:
 
     def pressure_acc(self, p):
         q = self.pairs
-        return op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, self.m, self.rho, p)
+        return op.pressure_acceleration(q.start, q.j, q.sep, q.f, self.m, self.rho, p)
 
     def grad_vector(self, u):
         q = self.pairs
-        return op.gradient_vector(q.start, q.j, q.x_ij, q.f, self.m, self.rho, u)
+        return op.gradient_vector(q.start, q.j, q.sep, q.f, self.m, self.rho, u)
 
     def lattice_mu(self, i):
         """mu with sum_j m_j f_ij x_ij x_ij^T / rho_i = -mu I at particle i (checks isotropy)."""

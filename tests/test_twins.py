@@ -148,7 +148,7 @@ def test_wall_divergence_twin(sc):
         for k, xik, _, F in row:
             slow[i] += sc.area[k] * np.dot(sc.uk[k] - sc.u[i], xik * F)
     q = sc.wpairs
-    close(wop.divergence(q.start, q.j, q.x_ij, q.f, sc.area, sc.uk, sc.u), slow)
+    close(wop.divergence(q.start, q.j, q.sep, q.f, sc.area, sc.uk, sc.u), slow)
 
 
 def slow_wall_force(sc, part):
@@ -173,7 +173,7 @@ def fast_wall_force(sc, part, nu, before):
     if part == "viscous":
         acc = wop.viscous(q.start, q.j, q.f, sc.area, sc.uk, sc.u, sc.m, nu, reaction)
     else:
-        acc = wop.pressure(q.start, q.j, q.x_ij, q.f, sc.area, sc.pk, sc.p, sc.rho, sc.m, reaction)
+        acc = wop.pressure(q.start, q.j, q.sep, q.f, sc.area, sc.pk, sc.p, sc.rho, sc.m, reaction)
     return acc, reaction - before
 
 
@@ -368,7 +368,7 @@ def test_concentration_gradient_twin(sc):
         for i, row in enumerate(rows):
             for j, xij, W, F in row:
                 slow[i] += m[j] / rho[j] * (1.0 + R * (W / w_l0) ** N) * xij * F
-        fast = shifting.concentration_gradient(pairs.start, pairs.j, pairs.x_ij, pairs.w, pairs.f, m, rho, w_l0)
+        fast = shifting.concentration_gradient(pairs.start, pairs.j, pairs.sep, pairs.w, pairs.f, m, rho, w_l0)
         close(fast, slow)
 
 
@@ -380,7 +380,7 @@ def test_pressure_acceleration_difference_twin(sc):
         for j, xij, _, F in row:
             slow[i] -= sc.m[j] / sc.rho[j] * (sc.p[j] - sc.p[i]) * xij * F / sc.rho[i]
     q = sc.fpairs
-    close(op.pressure_acceleration_difference(q.start, q.j, q.x_ij, q.f, sc.m, sc.rho, sc.p), slow)
+    close(op.pressure_acceleration_difference(q.start, q.j, q.sep, q.f, sc.m, sc.rho, sc.p), slow)
 
 
 def test_coefficient_sum_twin(sc):
@@ -400,4 +400,4 @@ def test_kernel_gradient_sum_twin(sc):
         for i, row in enumerate(rows):
             for j, xij, _, F in row:
                 slow[i] += V[j] * xij * F
-        close(op.kernel_gradient_sum(pairs.start, pairs.j, pairs.x_ij, pairs.f, V), slow)
+        close(op.kernel_gradient_sum(pairs.start, pairs.j, pairs.sep, pairs.f, V), slow)

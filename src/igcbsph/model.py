@@ -240,12 +240,12 @@ class Model:
     def poisson_rhs(self, u_star, dt):
         """(4) right-hand side rho0/dt div u* + alpha (rho0 - rho^n)/dt^2, div u* with (22)."""
         P, q, c = self.particles, self.pairs, self.c
-        div = op.divergence(q.start, q.j, q.x_ij, q.f, P.m, P.rho, u_star)
+        div = op.divergence(q.start, q.j, q.sep, q.f, P.m, P.rho, u_star)
         if self.boundary:
             wq = self.wpairs
             # the mirror counts the wall twice (the Neumann condition already does)
             u_k = self.wall_velocity(u_star, condition=not c.copy_divergence)
-            div += wop.divergence(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, u_k, u_star)
+            div += wop.divergence(wq.start, wq.j, wq.sep, wq.f, self.boundary.w, u_k, u_star)
         drho = c.rho_ref - P.rho
         if c.alpha_compression_near_surface:
             # truncated kernels under the surface read as expansion; use compression only there
@@ -293,11 +293,11 @@ class Model:
     def corrector(self, u_star, p, dt, u_wall=None):
         """(5) u^{n+1} = u* - dt/rho grad p^{n+1}, grad p with its wall part (19)."""
         P, q = self.particles, self.pairs
-        acc = op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, P.m, P.rho, p)
+        acc = op.pressure_acceleration(q.start, q.j, q.sep, q.f, P.m, P.rho, p)
         if self.boundary:
             wq = self.wpairs
             self.p_wall = self.wall_pressure(p, u_wall, dt)
-            acc += wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, self.p_wall, p, P.rho, P.m, self.reaction)
+            acc += wop.pressure(wq.start, wq.j, wq.sep, wq.f, self.boundary.w, self.p_wall, p, P.rho, P.m, self.reaction)
         self.internal_force = np.zeros(2)  # sum of the fluid's non-pairwise forces this step (and the shift's)
         if self.c.consistent_gradient:
             change = self.consistent_change(p, acc)
@@ -319,11 +319,11 @@ class Model:
         change is internal to the fluid and its sum is not zero (reported in run.json).
         """
         P, q = self.particles, self.pairs
-        acc = op.pressure_acceleration_difference(q.start, q.j, q.x_ij, q.f, P.m, P.rho, p)
+        acc = op.pressure_acceleration_difference(q.start, q.j, q.sep, q.f, P.m, P.rho, p)
         if self.boundary:
             wq = self.wpairs
             reaction = np.zeros_like(self.reaction)  # not booked: the symmetric part was
-            acc += wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, self.boundary.w, self.p_wall, -p, P.rho, P.m, reaction)
+            acc += wop.pressure(wq.start, wq.j, wq.sep, wq.f, self.boundary.w, self.p_wall, -p, P.rho, P.m, reaction)
         interior = ~op.any_neighbour(q.start, q.j, P.surface)
         return np.where(interior[:, None], acc - acc_symmetric, 0.0)
 

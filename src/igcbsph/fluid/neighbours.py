@@ -1,5 +1,9 @@
 """Cell-linked-list neighbour search, O(N), with periodic images and a per-pair kernel cache, and
-Verlet lists that keep a search's candidates over the steps in which no point moves far."""
+Verlet lists that keep a search's candidates over the steps in which no point moves far.
+
+A pair stores its neighbour j, W and W'/r; its separation x_ij is read from the positions the
+search was made at (separation()), with the pair's periodic image where the box has one: the
+same numbers the search computed, without the 16 bytes a pair that storing them took."""
 
 from dataclasses import dataclass
 
@@ -35,20 +39,29 @@ class Box:
 class Pairs:
     """Neighbours of query points i among source points j, in CSR order, with the kernel cached.
 
-    Pair p belongs to query i for start[i] <= p < start[i+1]; x_ij = x_i - x_j (nearest periodic
-    image), w = W(r), f = W'(r)/r so that grad_i W_ij = x_ij * f, and r = |x_ij| on demand.
+    Pair p belongs to query i for start[i] <= p < start[i+1]; w = W(r), f = W'(r)/r so that
+    grad_i W_ij = x_ij * f. sep = (xq, xs, image, wrap): the query and source positions of the
+    search (copies), and where the box is periodic the image of each pair (int8 (n, 2), empty
+    (0, 2) otherwise) over the periodic lengths wrap = [lx, ly]; separation(*sep, p, i, j) gives
+    x_ij = x_i - x_j (nearest periodic image) in a numba loop, x_ij and r the arrays of it.
     """
 
     start: np.ndarray
     j: np.ndarray
-    x_ij: np.ndarray
     w: np.ndarray
     f: np.ndarray
+    sep: tuple
+
+    @property
+    def x_ij(self):
+        """x_i - x_j of every pair (n, 2), as the search computed it."""
+        return _separations(self.start, self.j, self.sep, np.empty((len(self.j), 2)))
 
     @property
     def r(self):
         """|x_ij|, as the search computed it."""
-        return np.sqrt(self.x_ij[:, 0] * self.x_ij[:, 0] + self.x_ij[:, 1] * self.x_ij[:, 1])
+        x_ij = self.x_ij
+        return np.sqrt(x_ij[:, 0] * x_ij[:, 0] + x_ij[:, 1] * x_ij[:, 1])
 
     @property
     def count(self):
@@ -59,6 +72,32 @@ class Pairs:
         scipy keeps int32 indices as given, and the pair buffer is overwritten by the next search
         and would be reordered by scipy's in-place sorts."""
         return sp.csr_matrix((values, self.j.copy(), self.start), shape=(len(self.start) - 1, n_sources))
+
+
+@numba.njit(cache=True, inline="always")
+def separation(xq, xs, image, wrap, p, i, j):
+    """x_ij = x_i - x_j of pair p (query i, source j) from the positions of its search, the
+    periodic image taken off as the search took it; (xq, xs, image, wrap) = the pairs' sep,
+    unpacked once outside the loop (inside a parallel loop the tuple costs time)."""
+    dx = xq[i, 0] - xs[j, 0]
+    dy = xq[i, 1] - xs[j, 1]
+    if image.shape[0] > 0:
+        dx -= wrap[0] * image[p, 0]
+        dy -= wrap[1] * image[p, 1]
+    return dx, dy
+
+
+@numba.njit(cache=True, parallel=True)
+def _separations(start, j, sep, out):
+    xq, xs, image, wrap = sep
+    for i in numba.prange(len(start) - 1):
+        for p in range(U(start[i]), U(start[i + 1])):
+            out[p, 0], out[p, 1] = separation(xq, xs, image, wrap, p, i, U(j[p]))
+    return out
+
+
+NO_IMAGE = np.empty((0, 2), dtype=np.int8)
+NO_R2 = np.empty(0)
 
 
 @numba.njit(cache=True)
@@ -130,54 +169,67 @@ def _bin(xs, origin, size, ncell, periodic):
     return cell_start, order
 
 
+COUNT, NEIGHBOURS, PAIRS = 0, 1, 2  # what a scan stores: nothing, j, or j, |x_ij|^2 and the image
+
+
 @numba.njit(cache=True, inline="always")
-def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill, jj, xij):
-    """Sources order[q0:q1] within r_e of query i at (xi, yi): counted, or (j, x_ij) written from
-    slot k on, below kend (j alone where xij is empty). wrap = (lx, ly): the periodic lengths, 0
-    along an open axis.
+def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, stores, periodic, jj, rr, image):
+    """Sources order[q0:q1] within r_e of query i at (xi, yi): counted (stores COUNT), or written
+    from slot k on, below kend: j (NEIGHBOURS), and |x_ij|^2 and, in a periodic box, the image
+    (PAIRS). wrap = (lx, ly): the periodic lengths, 0 along an open axis.
 
     Without branches on the distance test, which fails for about half the candidates in no order
     a branch predictor could learn: every candidate is written to slot k, and k moves on past
-    the ones kept.
+    the ones kept. Called with stores and periodic constant, the loop compiles without the
+    tests the other cases need.
     """
     lx, ly = wrap
     for q in range(U(q0), U(q1)):
         j = order[q]
         dx = xi - xs[U(j), 0]
         dy = yi - xs[U(j), 1]
-        if lx > 0.0:
-            dx -= lx * np.round(dx / lx)
-        if ly > 0.0:
-            dy -= ly * np.round(dy / ly)
-        keep = (dx * dx + dy * dy < r2max) & ((not exclude_self) | (j != i))
-        if fill and k < kend:
+        sx = sy = 0.0
+        if periodic:
+            if lx > 0.0:
+                sx = np.round(dx / lx)
+                dx -= lx * sx
+            if ly > 0.0:
+                sy = np.round(dy / ly)
+                dy -= ly * sy
+        r2 = dx * dx + dy * dy
+        keep = (r2 < r2max) & ((not exclude_self) | (j != i))
+        if stores != COUNT and k < kend:
             jj[k] = j
-            if xij.shape[0] > 0:  # the same for the whole sweep: empty when only j is wanted
-                xij[k, 0] = dx
-                xij[k, 1] = dy
+            if stores == PAIRS:
+                rr[k] = r2
+                if periodic:
+                    image[k, 0] = np.int8(sx)
+                    image[k, 1] = np.int8(sy)
         k += keep
     return k
 
 
 @numba.njit(cache=True, parallel=True)
-def _kernel_values(h, kind, xij, ww, ff):
-    """W and W'/r of every pair: a pass of its own, which compiles to code without branches
-    (inside the search's loop it would not). W'/r = norm / h^2 s'(q) / q: one division a pair,
-    q = r / h taken as r times 1 / h."""
+def _kernel_values(h, kind, r2, ww, ff):
+    """W and W'/r of every pair from its |x_ij|^2 as the search computed it (ww may be r2 itself:
+    each pair's is read before its W is written): a pass of its own, which compiles to code
+    without branches (inside the search's loop it would not). W'/r = norm / h^2 s'(q) / q: one
+    division a pair, q = r / h taken as r times 1 / h."""
     inv_h = 1.0 / h
     k = norm(h, kind)
     kf = k * inv_h * inv_h
-    for p in numba.prange(xij.shape[0]):
-        q = np.sqrt(xij[p, 0] * xij[p, 0] + xij[p, 1] * xij[p, 1]) * inv_h
+    for p in numba.prange(r2.shape[0]):
+        q = np.sqrt(r2[p]) * inv_h
         s, d = shape(q, kind)
         ww[p] = k * s
         ff[p] = kf * d / q if q > 0.0 else 0.0
 
 
 @numba.njit(cache=True, parallel=True)
-def _search(xq, xs, r_e, length, periodic, exclude_self, grid, fill, start, jj, xij):
-    """One sweep over the queries: count neighbours (fill=False) or write them (fill=True), with
-    the sources binned once for both sweeps (grid: origin, size, ncell, cell_start, order)."""
+def _search(xq, xs, r_e, length, periodic, exclude_self, grid, fill, start, jj, rr, image):
+    """One sweep over the queries: count neighbours (fill=False) or write them (fill=True: j, and
+    |x_ij|^2 and the images where rr is not empty), with the sources binned once for both
+    sweeps (grid: origin, size, ncell, cell_start, order)."""
     origin, size, ncell, cell_start, order = grid
     nq = xq.shape[0]
     counts = np.zeros(nq, dtype=np.int64)
@@ -191,6 +243,8 @@ def _search(xq, xs, r_e, length, periodic, exclude_self, grid, fill, start, jj, 
         hi[a] = 1 if (not periodic[a] or ncell[a] >= 2) else 0
     # scalars, not array reads the pair writes could alias in the inner loop
     wrap = (length[0] if periodic[0] else 0.0, length[1] if periodic[1] else 0.0)
+    stores = COUNT if not fill else PAIRS if rr.shape[0] > 0 else NEIGHBOURS
+    any_periodic = periodic[0] or periodic[1]
     for i in numba.prange(nq):
         xi, yi = xq[i, 0], xq[i, 1]
         cx = _cell(xi, 0, origin, size, ncell, periodic)
@@ -208,12 +262,13 @@ def _search(xq, xs, r_e, length, periodic, exclude_self, grid, fill, start, jj, 
                 for ox in range(lo[0], hi[0] + 1):
                     c = row + (cx + ox) % ncell[0]
                     k = _scan(i, xi, yi, cell_start[c], cell_start[c + 1], k, kend, order, xs, r2max, wrap,
-                              exclude_self, fill, jj, xij)
+                              exclude_self, stores, any_periodic, jj, rr, image)
             else:
                 # the row's cells cx-1..cx+1 are consecutive, and so are their sources
                 q0 = cell_start[row + max(cx - 1, 0)]
                 q1 = cell_start[row + min(cx + 2, ncell[0])]
-                k = _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, fill, jj, xij)
+                k = _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, stores, any_periodic, jj,
+                          rr, image)
         counts[i] = k
     return counts
 
@@ -228,12 +283,13 @@ class PairBuffers:
     def __init__(self):
         self.capacity = -1
 
-    def take(self, n):
-        if n > self.capacity:
-            self.capacity = int(self.HEADROOM * n) + 1
-            c = self.capacity
-            self.j, self.x_ij, self.w, self.f = np.empty(c, dtype=np.int32), np.empty((c, 2)), np.empty(c), np.empty(c)
-        return self.j[:n], self.x_ij[:n], self.w[:n], self.f[:n]
+    def take(self, n, periodic):
+        """j, w, f and the periodic images (empty unless periodic) of n pairs."""
+        if n > self.capacity or periodic != (self.image.shape[0] > 0):
+            self.capacity = c = max(int(self.HEADROOM * n) + 1, self.capacity)
+            self.j, self.w, self.f = np.empty(c, dtype=np.int32), np.empty(c), np.empty(c)
+            self.image = np.empty((c, 2), dtype=np.int8) if periodic else NO_IMAGE
+        return self.j[:n], self.w[:n], self.f[:n], self.image[:n]
 
 
 @numba.njit(cache=True)
@@ -260,43 +316,58 @@ def _check_positions(xq, xs, r_e, box):
                              "in the neighbour search: the run has diverged")
 
 
+def _wrap(box):
+    """The periodic lengths (lx, ly), 0 along an open axis."""
+    return (float(box.length[0]) if box.periodic[0] else 0.0, float(box.length[1]) if box.periodic[1] else 0.0)
+
+
 def _sweeps(xq, xs, r_e, box, exclude_self, take):
-    """Bin the sources, count each query's neighbours, then write them into take(n) -> (j, x_ij)."""
+    """Bin the sources, count each query's neighbours, then write them into take(n) -> (j, r2,
+    image)."""
     origin, size, ncell = _grid(xs, xq, float(r_e), box.lower, box.length, box.periodic)
     grid = (origin, size, ncell, *_bin(xs, origin, size, ncell, box.periodic))
     args = (xq, xs, float(r_e), box.length, box.periodic, exclude_self, grid)
     start = np.zeros(len(xq) + 1, dtype=np.int64)
-    counts = _search(*args, False, start, np.empty(0, dtype=np.int32), np.empty((0, 2)))
+    counts = _search(*args, False, start, np.empty(0, dtype=np.int32), NO_R2, NO_IMAGE)
     np.cumsum(counts, out=start[1:])
-    j, x_ij = take(int(start[-1]))
-    _search(*args, True, start, j, x_ij)
-    return start, j, x_ij
+    j, r2, image = take(int(start[-1]))
+    _search(*args, True, start, j, r2, image)
+    return start, j, image
+
+
+def _positions(x_query, x_source):
+    """Copies of the query and source positions (one for both when they are the same array): the
+    pairs read their separations from them while the points move on."""
+    xq = np.array(x_query, dtype=np.float64, order="C")
+    return xq, (xq if x_source is x_query else np.array(x_source, dtype=np.float64, order="C"))
 
 
 def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, buffers: PairBuffers | None = None) -> Pairs:
     """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point; written into
     buffers when given (the pairs of their last search are then overwritten)."""
-    xq = np.ascontiguousarray(x_query, dtype=np.float64)
-    xs = np.ascontiguousarray(x_source, dtype=np.float64)
+    xq, xs = _positions(x_query, x_source)
     _check_positions(xq, xs, r_e, box)
-    take = _taker(buffers)
-    start, j, x_ij = _sweeps(xq, xs, r_e, box, exclude_self, take)
-    _kernel_values(float(h), int(kind), x_ij, take.w, take.f)
-    return Pairs(start, j, x_ij, take.w, take.f)
+    take = _taker(buffers, bool(box.periodic.any()))
+    start, j, image = _sweeps(xq, xs, r_e, box, exclude_self, take)
+    sep = (xq, xs, image, np.array(_wrap(box)))
+    _kernel_values(float(h), int(kind), take.w, take.w, take.f)  # w holds |x_ij|^2 until then
+    return Pairs(start, j, take.w, take.f, sep)
 
 
 class _taker:
-    """take(n) -> (j, x_ij) of n pairs, from buffers or fresh, with w and f kept beside them."""
+    """take(n) -> (j, |x_ij|^2, image) of n pairs, from buffers or fresh, with w and f kept
+    beside them: |x_ij|^2 goes into w, which the kernel values then overwrite."""
 
-    def __init__(self, buffers: PairBuffers | None):
-        self.buffers = buffers
+    def __init__(self, buffers: PairBuffers | None, periodic):
+        self.buffers, self.periodic = buffers, periodic
 
     def __call__(self, n):
         if self.buffers is None:
-            self.j, self.x_ij, self.w, self.f = np.empty(n, dtype=np.int32), np.empty((n, 2)), np.empty(n), np.empty(n)
+            self.j, self.w, self.f = np.empty(n, dtype=np.int32), np.empty(n), np.empty(n)
+            self.image = np.empty((n, 2), dtype=np.int8) if self.periodic else NO_IMAGE
         else:
-            self.j, self.x_ij, self.w, self.f = self.buffers.take(n)
-        return self.j, self.x_ij
+            self.j, self.w, self.f, self.image = self.buffers.take(n, self.periodic)
+        return self.j, self.w, self.image
 
 
 @numba.njit(cache=True)
@@ -317,17 +388,29 @@ def _largest_move(x, x0, length, periodic):
 
 
 @numba.njit(cache=True, parallel=True)
-def _kept(xq, xs, cstart, cj, r2max, wrap, fill, start, jj, xij):
+def _kept(xq, xs, cstart, cj, r2max, wrap, fill, start, jj, rr, image):
     """The candidates cj[cstart[i]:cstart[i+1]] of each query i now within r_e (_scan over them):
-    counted (fill=False) or written with x_ij from start[i] on (fill=True), in the candidates'
-    order."""
+    counted (fill=False) or written with |x_ij|^2 and their images from start[i] on (fill=True),
+    in the candidates' order. One loop for each case, each scan with its constants."""
     nq = xq.shape[0]
     counts = np.empty(nq, dtype=np.int64)
-    for i in numba.prange(nq):
-        k = start[i] if fill else 0
-        kend = start[i + 1] if fill else 0
-        counts[i] = _scan(i, xq[i, 0], xq[i, 1], cstart[i], cstart[i + 1], k, kend, cj, xs, r2max, wrap, False, fill,
-                          jj, xij)
+    periodic = wrap[0] > 0.0 or wrap[1] > 0.0
+    if not fill and not periodic:
+        for i in numba.prange(nq):
+            counts[i] = _scan(i, xq[i, 0], xq[i, 1], cstart[i], cstart[i + 1], 0, 0, cj, xs, r2max, wrap, False,
+                              COUNT, False, jj, rr, image)
+    elif not fill:
+        for i in numba.prange(nq):
+            counts[i] = _scan(i, xq[i, 0], xq[i, 1], cstart[i], cstart[i + 1], 0, 0, cj, xs, r2max, wrap, False,
+                              COUNT, True, jj, rr, image)
+    elif not periodic:
+        for i in numba.prange(nq):
+            counts[i] = _scan(i, xq[i, 0], xq[i, 1], cstart[i], cstart[i + 1], start[i], start[i + 1], cj, xs, r2max,
+                              wrap, False, PAIRS, False, jj, rr, image)
+    else:
+        for i in numba.prange(nq):
+            counts[i] = _scan(i, xq[i, 0], xq[i, 1], cstart[i], cstart[i + 1], start[i], start[i + 1], cj, xs, r2max,
+                              wrap, False, PAIRS, True, jj, rr, image)
     return counts
 
 
@@ -352,21 +435,19 @@ class NeighbourList:
     def pairs(self, x_query, x_source) -> Pairs:
         """find_pairs(x_query, x_source, ...), from the candidates, searched again when stale;
         the pairs the last call returned are overwritten."""
-        xq = np.ascontiguousarray(x_query, dtype=np.float64)
-        xs = np.ascontiguousarray(x_source, dtype=np.float64)
+        xq, xs = _positions(x_query, x_source)
         if self._stale(xq, xs):
-            x0 = xq.copy()
-            self._build(x0, x0 if xs is xq else xs.copy())
-        take = _taker(self.buffers)
-        b = self.box
-        wrap = (b.length[0] if b.periodic[0] else 0.0, b.length[1] if b.periodic[1] else 0.0)
+            self._build(xq, xs)  # copies of their own, which the pairs only read
+        take = _taker(self.buffers, bool(self.box.periodic.any()))
+        wrap = _wrap(self.box)
         args = (xq, xs, self.cstart, self.cj, self.r_e * self.r_e, wrap)
         start = np.zeros(len(xq) + 1, dtype=np.int64)
-        np.cumsum(_kept(*args, False, start, np.empty(0, dtype=np.int32), np.empty((0, 2))), out=start[1:])
-        j, x_ij = take(int(start[-1]))
-        _kept(*args, True, start, j, x_ij)
-        _kernel_values(self.h, self.kind, x_ij, take.w, take.f)
-        return Pairs(start, j, x_ij, take.w, take.f)
+        np.cumsum(_kept(*args, False, start, np.empty(0, dtype=np.int32), NO_R2, NO_IMAGE), out=start[1:])
+        j, r2, image = take(int(start[-1]))
+        _kept(*args, True, start, j, r2, image)
+        sep = (xq, xs, image, np.array(wrap))
+        _kernel_values(self.h, self.kind, r2, take.w, take.f)
+        return Pairs(start, j, take.w, take.f, sep)
 
     def _stale(self, xq, xs):
         if self.xq0 is None or self.xq0.shape != xq.shape or self.xs0.shape != xs.shape:
@@ -379,7 +460,7 @@ class NeighbourList:
     def _build(self, xq0, xs0):
         _check_positions(xq0, xs0, self.r_e, self.box)
         self.cstart, self.cj, _ = _sweeps(xq0, xs0, self.r_e + self.skin, self.box, self.exclude_self,
-                                          lambda n: (np.empty(n, dtype=np.int32), np.empty((0, 2))))
+                                          lambda n: (np.empty(n, dtype=np.int32), NO_R2, NO_IMAGE))
         self.xq0, self.xs0 = xq0, xs0
         self.builds += 1
 

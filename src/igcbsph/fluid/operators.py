@@ -2,16 +2,17 @@
 
 Index convention: i is the particle the sum is for, j its neighbour (the array j of the pairs;
 in a loop jj = U(j[p]) is the neighbour's index, unsigned as p is (indexing); k is kept for
-integration points); pair p runs over start[i] <= p < start[i+1] with x_ij = x_i - x_j,
-w = W_ij and f = W'(r_ij)/r_ij, so that grad_i W_ij = x_ij f and
-(x_ij . grad_i W_ij) / |x_ij|^2 = f. Each function returns the fluid part; the walls add their
-own part.
+integration points); pair p runs over start[i] <= p < start[i+1] with x_ij = x_i - x_j
+(separation(*sep, p, i, jj), sep the pairs' positions: fluid.neighbours), w = W_ij and
+f = W'(r_ij)/r_ij, so that grad_i W_ij = x_ij f and (x_ij . grad_i W_ij) / |x_ij|^2 = f. Each
+function returns the fluid part; the walls add their own part.
 """
 
 import numba
 import numpy as np
 
 from .indexing import U
+from .neighbours import separation
 
 
 @numba.njit(cache=True, parallel=True)
@@ -28,15 +29,17 @@ def density(start, j, w, m, w0):
 
 
 @numba.njit(cache=True, parallel=True)
-def divergence(start, j, x_ij, f, m, rho, u):
+def divergence(start, j, sep, f, m, rho, u):
     """(12) div u_i = 1/rho_i sum_j m_j (u_j - u_i) . grad_i W_ij."""
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     div = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
-            s += m[jj] * f[p] * ((u[jj, 0] - u[i, 0]) * x_ij[p, 0] + (u[jj, 1] - u[i, 1]) * x_ij[p, 1])
+            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            s += m[jj] * f[p] * ((u[jj, 0] - u[i, 0]) * dx + (u[jj, 1] - u[i, 1]) * dy)
         div[i] = s / rho[i]
     return div
 
@@ -65,13 +68,14 @@ def laplacian_vector(start, j, f, m, rho_pair, u):
 
 
 @numba.njit(cache=True, parallel=True)
-def pressure_acceleration(start, j, x_ij, f, m, rho, p_):
+def pressure_acceleration(start, j, sep, f, m, rho, p_):
     """(9), (5): -grad p_i / rho_i = -sum_j m_j (p_j/rho_j^2 + p_i/rho_i^2) grad_i W_ij.
 
     The bracket is symmetric in i, j and grad_i W_ij = -grad_j W_ji, so m_i times this is an
     exactly antisymmetric pair force.
     """
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     acc = np.empty((n, 2))
     for i in numba.prange(n):
         pi = p_[i] / (rho[i] * rho[i])
@@ -80,21 +84,23 @@ def pressure_acceleration(start, j, x_ij, f, m, rho, p_):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             a = m[jj] * (p_[jj] / (rho[jj] * rho[jj]) + pi) * f[p]
-            sx += a * x_ij[p, 0]
-            sy += a * x_ij[p, 1]
+            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            sx += a * dx
+            sy += a * dy
         acc[i, 0] = -sx
         acc[i, 1] = -sy
     return acc
 
 
 @numba.njit(cache=True, parallel=True)
-def pressure_acceleration_difference(start, j, x_ij, f, m, rho, p_):
+def pressure_acceleration_difference(start, j, sep, f, m, rho, p_):
     """-grad p_i / rho_i in the difference form -1/rho_i sum_j (m_j/rho_j) (p_j - p_i) grad_i W_ij.
 
     Zero-order consistent (a uniform pressure gives nothing, however the particles lie), but the
     pair forces are not antisymmetric: their sum is not zero.
     """
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     acc = np.empty((n, 2))
     for i in numba.prange(n):
         sx = 0.0
@@ -102,17 +108,19 @@ def pressure_acceleration_difference(start, j, x_ij, f, m, rho, p_):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             a = m[jj] / rho[jj] * (p_[jj] - p_[i]) * f[p]
-            sx += a * x_ij[p, 0]
-            sy += a * x_ij[p, 1]
+            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            sx += a * dx
+            sy += a * dy
         acc[i, 0] = -sx / rho[i]
         acc[i, 1] = -sy / rho[i]
     return acc
 
 
 @numba.njit(cache=True, parallel=True)
-def gradient_vector(start, j, x_ij, f, m, rho, u):
+def gradient_vector(start, j, sep, f, m, rho, u):
     """grad u_i = 1/rho_i sum_j m_j (u_j - u_i) (x) grad_i W_ij (for the shifting correction)."""
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     g = np.empty((n, 2, 2))
     for i in numba.prange(n):
         # the sums in scalars, which stay in registers (the array's entries would be stored
@@ -121,12 +129,13 @@ def gradient_vector(start, j, x_ij, f, m, rho, u):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             v = m[jj] * f[p] / rho[i]
+            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
             du = u[jj, 0] - u[i, 0]
-            g00 += v * du * x_ij[p, 0]
-            g01 += v * du * x_ij[p, 1]
+            g00 += v * du * dx
+            g01 += v * du * dy
             du = u[jj, 1] - u[i, 1]
-            g10 += v * du * x_ij[p, 0]
-            g11 += v * du * x_ij[p, 1]
+            g10 += v * du * dx
+            g11 += v * du * dy
         g[i, 0, 0], g[i, 0, 1], g[i, 1, 0], g[i, 1, 1] = g00, g01, g10, g11
     return g
 
@@ -162,13 +171,16 @@ def coefficient_sum(start, j, f, m):
 
 
 @numba.njit(cache=True, parallel=True)
-def kernel_gradient_sum(start, j, x_ij, f, vol):
+def kernel_gradient_sum(start, j, sep, f, vol):
     """sum_j V_j grad_i W_ij: zero on a complete, regular support (the zero-order moment)."""
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     g = np.zeros((n, 2))
     for i in numba.prange(n):
         for p in range(U(start[i]), U(start[i + 1])):
-            a = vol[U(j[p])] * f[p]
-            g[i, 0] += a * x_ij[p, 0]
-            g[i, 1] += a * x_ij[p, 1]
+            jj = U(j[p])
+            a = vol[jj] * f[p]
+            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            g[i, 0] += a * dx
+            g[i, 1] += a * dy
     return g

@@ -18,21 +18,24 @@ import numpy as np
 from . import operators as op
 from .indexing import U
 from .kernels import w
+from .neighbours import separation
 
 R_TENSILE = 0.2
 N_TENSILE = 4
 
 
 @numba.njit(cache=True, parallel=True)
-def concentration_gradient(start, j, x_ij, w_ij, f, m, rho, w_l0):
+def concentration_gradient(start, j, sep, w_ij, f, m, rho, w_l0):
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     g = np.zeros((n, 2))
     for i in numba.prange(n):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             a = m[jj] / rho[jj] * (1.0 + R_TENSILE * (w_ij[p] / w_l0) ** N_TENSILE) * f[p]
-            g[i, 0] += a * x_ij[p, 0]
-            g[i, 1] += a * x_ij[p, 1]
+            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            g[i, 0] += a * dx
+            g[i, 1] += a * dy
     return g
 
 
@@ -42,12 +45,12 @@ def shift(c, x, u, m, rho, surface, pairs, wall, dt):
     wall: (wall pairs, their integration points' areas), or None."""
     q = pairs
     w_l0 = w(c.l0, c.h, c.kernel)
-    grad_c = concentration_gradient(q.start, q.j, q.x_ij, q.w, q.f, m, rho, w_l0)
+    grad_c = concentration_gradient(q.start, q.j, q.sep, q.w, q.f, m, rho, w_l0)
     if wall is not None:
         # the wall completes the kernel as in (18) (m_j/rho_j -> w_k): without it the truncated
         # support next to a wall reads as a free surface and shifting pushes the particles into it
         wq, area = wall
-        grad_c += concentration_gradient(wq.start, wq.j, wq.x_ij, wq.w, wq.f, area, np.ones(len(area)), w_l0)
+        grad_c += concentration_gradient(wq.start, wq.j, wq.sep, wq.w, wq.f, area, np.ones(len(area)), w_l0)
     if c.shifting_diffusion > 0.0:
         # a fixed diffusion per step: it keeps still water regular, where |u| is round-off
         dr = -(c.shifting_diffusion * c.h * c.h) * grad_c
@@ -61,9 +64,9 @@ def shift(c, x, u, m, rho, surface, pairs, wall, dt):
             # the rows under the surface have a truncated kernel too: their grad C points out of
             # the water, and shifting them along it pulls the surface open
             s = op.any_neighbour(q.start, q.j, surface)
-            moment = op.kernel_gradient_sum(q.start, q.j, q.x_ij, q.f, m / rho)
+            moment = op.kernel_gradient_sum(q.start, q.j, q.sep, q.f, m / rho)
             if wall is not None:
-                moment += op.kernel_gradient_sum(wq.start, wq.j, wq.x_ij, wq.f, area)
+                moment += op.kernel_gradient_sum(wq.start, wq.j, wq.sep, wq.f, area)
             normal = moment[s] / np.maximum(np.linalg.norm(moment[s], axis=1), 1e-300)[:, None]
         else:
             s = surface
@@ -78,6 +81,6 @@ def shift(c, x, u, m, rho, surface, pairs, wall, dt):
     dr *= np.minimum(1.0, limit / np.maximum(mag, 1e-300))[:, None]
     du = None
     if c.shifting_taylor:
-        grad_u = op.gradient_vector(q.start, q.j, q.x_ij, q.f, m, rho, u)
+        grad_u = op.gradient_vector(q.start, q.j, q.sep, q.f, m, rho, u)
         du = np.einsum("nab,nb->na", grad_u, dr)
     return dr, du

@@ -16,12 +16,12 @@ def kernel_sum_gradient(c, P, B):
     """grad_i of sum_j V_j W_ij + sum_k w_k W_ik (fluid plus wall part), V_j = m_j / rho0."""
     q = find_pairs(P.x, P.x, c.r_e, c.h, c.kernel, c.box, exclude_self=True)
     vol = P.m / c.rho0
-    grad = -op.pressure_acceleration(q.start, q.j, q.x_ij, q.f, vol, np.ones(P.n), np.full(P.n, 0.5))
+    grad = -op.pressure_acceleration(q.start, q.j, q.sep, q.f, vol, np.ones(P.n), np.full(P.n, 0.5))
     if B:
         wq = find_pairs(P.x, B.x, c.r_e, c.h, c.kernel, c.box)
         reaction = np.zeros((B.size, 2))
         # (p_k + p_i) = 1 and rho_i = 1 turn the wall pressure term into -sum_k w_k grad W_ik
-        grad -= wop.pressure(wq.start, wq.j, wq.x_ij, wq.f, B.w, np.full(B.size, 0.5), np.full(P.n, 0.5),
+        grad -= wop.pressure(wq.start, wq.j, wq.sep, wq.f, B.w, np.full(B.size, 0.5), np.full(P.n, 0.5),
                              np.ones(P.n), np.zeros(P.n), reaction)
     return grad
 

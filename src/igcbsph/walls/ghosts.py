@@ -7,12 +7,15 @@ holds no fluid particle has an empty row: p_g = 0 and u_g = v_wall there.
 import numba
 import numpy as np
 
+from ..fluid.indexing import U
+from ..fluid.neighbours import separation
+
 SHEPARD, MLS, HYBRID = 0, 1, 2
 GHOST_IDS = {"shepard": SHEPARD, "mls": MLS, "hybrid": HYBRID}
 
 
 @numba.njit(cache=True, parallel=True)
-def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_hi, normal, spread_lo, spread_hi):
+def _weights(start, j, sep, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_hi, normal, spread_lo, spread_hi):
     """Row k: Shepard V_j W_gj / sum V W, or MLS V_j W_gj [1, o_k].M^-1 [1, x_j - x_g]: the linear
     fit about the ghost evaluated at the ghost plus o_k = at[k] (at: zeros for the ghost itself).
     An MLS row whose weights' magnitudes sum to g > gain_lo (it would amplify noise in the data
@@ -23,6 +26,7 @@ def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_h
     n = len(start) - 1
     data = np.zeros(len(j))
     linear = np.zeros(n, dtype=np.bool_)
+    xq, xs, image, wrap = sep
     for k in numba.prange(n):
         a, b = start[k], start[k + 1]
         if b == a:
@@ -34,7 +38,8 @@ def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_h
             m00 = m01 = m02 = m11 = m12 = m22 = 0.0
             for p in range(a, b):
                 vw = vol[j[p]] * w[p]
-                dx, dy = -x_ij[p, 0], -x_ij[p, 1]
+                ex, ey = separation(xq, xs, image, wrap, p, k, U(j[p]))
+                dx, dy = -ex, -ey
                 m00 += vw
                 m01 += vw * dx
                 m02 += vw * dy
@@ -57,7 +62,8 @@ def _weights(start, j, x_ij, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_h
             if scale > 0.0 and det > 1e-6 * scale:
                 gain = 0.0
                 for p in range(a, b):
-                    data[p] = vol[j[p]] * w[p] * (c0 - c1 * x_ij[p, 0] - c2 * x_ij[p, 1]) / det
+                    ex, ey = separation(xq, xs, image, wrap, p, k, U(j[p]))
+                    data[p] = vol[j[p]] * w[p] * (c0 - c1 * ex - c2 * ey) / det
                     gain += abs(data[p])
                 lam = 1.0 if gain <= gain_lo else max((gain_hi - gain) / (gain_hi - gain_lo), 0.0)
                 if spread_hi > 0.0:
@@ -92,6 +98,6 @@ def interpolation(pairs, n_fluid, vol, kernel_sum, mode, beta, at=None, gain=(np
     at = np.zeros((K, 2)) if at is None else np.ascontiguousarray(at, dtype=np.float64)
     normal = np.zeros((K, 2)) if normal is None else np.ascontiguousarray(normal, dtype=np.float64)
     lo, hi = float(spread[0]), float(spread[1])
-    data, linear = _weights(pairs.start, pairs.j, pairs.x_ij, pairs.w, vol, kernel_sum, mode, beta, at, float(gain[0]), float(gain[1]) + 1e-12, normal, lo, max(hi, lo + 1e-12) if hi > 0 else 0.0)
+    data, linear = _weights(pairs.start, pairs.j, pairs.sep, pairs.w, vol, kernel_sum, mode, beta, at, float(gain[0]), float(gain[1]) + 1e-12, normal, lo, max(hi, lo + 1e-12) if hi > 0 else 0.0)
     G = pairs.matrix(data, n_fluid)
     return G, linear

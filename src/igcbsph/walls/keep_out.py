@@ -46,9 +46,10 @@ def keep_out(B, x, u, m, wpairs, r_e, gap, dt, reaction):
         x[idx] = s[bad] + gap * n_out
         u[idx] += du
         # the impulse m du goes to the nearest integration point as the opposite reaction
+        r = wq.r
         for i, d in zip(idx, du):
             a, b = wq.start[i], wq.start[i + 1]
-            k = wq.j[a + int(np.argmin(wq.r[a:b]))]
+            k = wq.j[a + int(np.argmin(r[a:b]))]
             reaction[k] -= m[i] * d / dt
         moved += len(idx)
     return moved

@@ -1,14 +1,16 @@
 """Wall parts of the SPH sums, (18)-(22), and the reactions at the integration points (42)-(43).
 
 Pairs run over particle i and integration point k of the walls, in CSR order by i:
-x_ik = x_i - x_k, w = W_ik, f = W'(r_ik)/r_ik, and w_k is the area of point k (m_j/rho_j of a
-particle becomes w_k). The array k of the pairs holds the points; in a loop kk = U(k[p]).
+x_ik = x_i - x_k (separation(*sep, p, i, kk), fluid.neighbours), w = W_ik, f = W'(r_ik)/r_ik,
+and w_k is the area of point k (m_j/rho_j of a particle becomes w_k). The array k of the pairs
+holds the points; in a loop kk = U(k[p]).
 """
 
 import numba
 import numpy as np
 
 from ..fluid.indexing import U
+from ..fluid.neighbours import separation
 
 
 @numba.njit(cache=True, parallel=True)
@@ -25,15 +27,17 @@ def volume_sum(start, k, w, area):
 
 
 @numba.njit(cache=True, parallel=True)
-def divergence(start, k, x_ik, f, area, u_k, u):
+def divergence(start, k, sep, f, area, u_k, u):
     """(22) sum_k w_k (u_k - u_i) . grad_i W_ik."""
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     out = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
         for p in range(U(start[i]), U(start[i + 1])):
             kk = U(k[p])
-            s += area[kk] * f[p] * ((u_k[kk, 0] - u[i, 0]) * x_ik[p, 0] + (u_k[kk, 1] - u[i, 1]) * x_ik[p, 1])
+            dx, dy = separation(xq, xs, image, wrap, p, i, kk)
+            s += area[kk] * f[p] * ((u_k[kk, 0] - u[i, 0]) * dx + (u_k[kk, 1] - u[i, 1]) * dy)
         out[i] = s
     return out
 
@@ -61,19 +65,21 @@ def viscous(start, k, f, area, u_k, u, m, nu, reaction):
 
 
 @numba.njit(cache=True)
-def pressure(start, k, x_ik, f, area, p_k, p_, rho, m, reaction):
+def pressure(start, k, sep, f, area, p_k, p_, rho, m, reaction):
     """(19), (40): -grad p_i / rho_i wall part = -(1/rho_i) sum_k w_k (p_k + p_i) grad_i W_ik.
 
     As viscous(): returns the accelerations and adds the exact reactions (42)-(43).
     """
     n = len(start) - 1
+    xq, xs, image, wrap = sep
     acc = np.zeros((n, 2))
     for i in range(n):
         for p in range(U(start[i]), U(start[i + 1])):
             kk = U(k[p])
             coef = -area[kk] * (p_k[kk] + p_[i]) * f[p] / rho[i]
-            ax = coef * x_ik[p, 0]
-            ay = coef * x_ik[p, 1]
+            dx, dy = separation(xq, xs, image, wrap, p, i, kk)
+            ax = coef * dx
+            ay = coef * dy
             acc[i, 0] += ax
             acc[i, 1] += ay
             reaction[kk, 0] -= m[i] * ax
