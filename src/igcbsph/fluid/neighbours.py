@@ -2,8 +2,8 @@
 Verlet lists that keep a search's candidates over the steps in which no point moves far.
 
 A pair stores its neighbour j, W and W'/r; its separation x_ij is read from the positions the
-search was made at (separation()), with the pair's periodic image where the box has one: the
-same numbers the search computed, without the 16 bytes a pair that storing them took."""
+search was made at (separation()), with the pair's periodic image where the box has one (a byte):
+the same numbers the search computed, without the 16 bytes a pair that storing them took."""
 
 from dataclasses import dataclass
 
@@ -40,10 +40,11 @@ class Pairs:
     """Neighbours of query points i among source points j, in CSR order, with the kernel cached.
 
     Pair p belongs to query i for start[i] <= p < start[i+1]; w = W(r), f = W'(r)/r so that
-    grad_i W_ij = x_ij * f. sep = (xq, xs, image, wrap): the query and source positions of the
-    search (copies), and where the box is periodic the image of each pair (int8 (n, 2), empty
-    (0, 2) otherwise) over the periodic lengths wrap = [lx, ly]; separation(*sep, p, i, j) gives
-    x_ij = x_i - x_j (nearest periodic image) in a numba loop, x_ij and r the arrays of it.
+    grad_i W_ij = x_ij * f. sep = (xq, xs, image, shifts): the query and source positions of
+    the search (copies), and where the box is periodic the image of each pair (uint8, empty
+    otherwise), a row of shifts = image_shifts(wrap): the multiple of each periodic length taken
+    off; separation(*sep, p, i, j) gives x_ij = x_i - x_j (nearest periodic image) in a numba
+    loop, x_ij and r the arrays of it.
     """
 
     start: np.ndarray
@@ -75,29 +76,37 @@ class Pairs:
 
 
 @numba.njit(cache=True, inline="always")
-def separation(xq, xs, image, wrap, p, i, j):
+def separation(xq, xs, image, shifts, p, i, j):
     """x_ij = x_i - x_j of pair p (query i, source j) from the positions of its search, the
-    periodic image taken off as the search took it; (xq, xs, image, wrap) = the pairs' sep,
+    periodic image taken off as the search took it; (xq, xs, image, shifts) = the pairs' sep,
     unpacked once outside the loop (inside a parallel loop the tuple costs time)."""
     dx = xq[i, 0] - xs[j, 0]
     dy = xq[i, 1] - xs[j, 1]
     if image.shape[0] > 0:
-        dx -= wrap[0] * image[p, 0]
-        dy -= wrap[1] * image[p, 1]
+        c = U(image[p])
+        dx -= shifts[c, 0]
+        dy -= shifts[c, 1]
     return dx, dy
 
 
 @numba.njit(cache=True, parallel=True)
 def _separations(start, j, sep, out):
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     for i in numba.prange(len(start) - 1):
         for p in range(U(start[i]), U(start[i + 1])):
-            out[p, 0], out[p, 1] = separation(xq, xs, image, wrap, p, i, U(j[p]))
+            out[p, 0], out[p, 1] = separation(xq, xs, image, shifts, p, i, U(j[p]))
     return out
 
 
-NO_IMAGE = np.empty((0, 2), dtype=np.int8)
+NO_IMAGE = np.empty(0, dtype=np.uint8)
 NO_R2 = np.empty(0)
+
+
+def image_shifts(wrap):
+    """The shift each image code c stands for: (lx sx, ly sy) with c = (sx + 1) + 3 (sy + 1),
+    sx, sy in {-1, 0, 1}, computed as the search computes them (wrap = (lx, ly), 0 along an open
+    axis)."""
+    return np.array([[wrap[0] * float(c % 3 - 1), wrap[1] * float(c // 3 - 1)] for c in range(9)])
 
 
 @numba.njit(cache=True)
@@ -203,8 +212,7 @@ def _scan(i, xi, yi, q0, q1, k, kend, order, xs, r2max, wrap, exclude_self, stor
             if stores == PAIRS:
                 rr[k] = r2
                 if periodic:
-                    image[k, 0] = np.int8(sx)
-                    image[k, 1] = np.int8(sy)
+                    image[k] = np.uint8(sx + 1.0 + 3.0 * (sy + 1.0))
         k += keep
     return k
 
@@ -288,7 +296,7 @@ class PairBuffers:
         if n > self.capacity or periodic != (self.image.shape[0] > 0):
             self.capacity = c = max(int(self.HEADROOM * n) + 1, self.capacity)
             self.j, self.w, self.f = np.empty(c, dtype=np.int32), np.empty(c), np.empty(c)
-            self.image = np.empty((c, 2), dtype=np.int8) if periodic else NO_IMAGE
+            self.image = np.empty(c, dtype=np.uint8) if periodic else NO_IMAGE
         return self.j[:n], self.w[:n], self.f[:n], self.image[:n]
 
 
@@ -349,7 +357,7 @@ def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, bu
     _check_positions(xq, xs, r_e, box)
     take = _taker(buffers, bool(box.periodic.any()))
     start, j, image = _sweeps(xq, xs, r_e, box, exclude_self, take)
-    sep = (xq, xs, image, np.array(_wrap(box)))
+    sep = (xq, xs, image, image_shifts(_wrap(box)))
     _kernel_values(float(h), int(kind), take.w, take.w, take.f)  # w holds |x_ij|^2 until then
     return Pairs(start, j, take.w, take.f, sep)
 
@@ -364,7 +372,7 @@ class _taker:
     def __call__(self, n):
         if self.buffers is None:
             self.j, self.w, self.f = np.empty(n, dtype=np.int32), np.empty(n), np.empty(n)
-            self.image = np.empty((n, 2), dtype=np.int8) if self.periodic else NO_IMAGE
+            self.image = np.empty(n, dtype=np.uint8) if self.periodic else NO_IMAGE
         else:
             self.j, self.w, self.f, self.image = self.buffers.take(n, self.periodic)
         return self.j, self.w, self.image
@@ -445,7 +453,7 @@ class NeighbourList:
         np.cumsum(_kept(*args, False, start, np.empty(0, dtype=np.int32), NO_R2, NO_IMAGE), out=start[1:])
         j, r2, image = take(int(start[-1]))
         _kept(*args, True, start, j, r2, image)
-        sep = (xq, xs, image, np.array(wrap))
+        sep = (xq, xs, image, image_shifts(wrap))
         _kernel_values(self.h, self.kind, r2, take.w, take.f)
         return Pairs(start, j, take.w, take.f, sep)
 

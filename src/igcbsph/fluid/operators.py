@@ -32,13 +32,13 @@ def density(start, j, w, m, w0):
 def divergence(start, j, sep, f, m, rho, u):
     """(12) div u_i = 1/rho_i sum_j m_j (u_j - u_i) . grad_i W_ij."""
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     div = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
-            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            dx, dy = separation(xq, xs, image, shifts, p, i, jj)
             s += m[jj] * f[p] * ((u[jj, 0] - u[i, 0]) * dx + (u[jj, 1] - u[i, 1]) * dy)
         div[i] = s / rho[i]
     return div
@@ -75,7 +75,7 @@ def pressure_acceleration(start, j, sep, f, m, rho, p_):
     exactly antisymmetric pair force.
     """
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     acc = np.empty((n, 2))
     for i in numba.prange(n):
         pi = p_[i] / (rho[i] * rho[i])
@@ -84,7 +84,7 @@ def pressure_acceleration(start, j, sep, f, m, rho, p_):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             a = m[jj] * (p_[jj] / (rho[jj] * rho[jj]) + pi) * f[p]
-            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            dx, dy = separation(xq, xs, image, shifts, p, i, jj)
             sx += a * dx
             sy += a * dy
         acc[i, 0] = -sx
@@ -100,7 +100,7 @@ def pressure_acceleration_difference(start, j, sep, f, m, rho, p_):
     pair forces are not antisymmetric: their sum is not zero.
     """
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     acc = np.empty((n, 2))
     for i in numba.prange(n):
         sx = 0.0
@@ -108,7 +108,7 @@ def pressure_acceleration_difference(start, j, sep, f, m, rho, p_):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             a = m[jj] / rho[jj] * (p_[jj] - p_[i]) * f[p]
-            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            dx, dy = separation(xq, xs, image, shifts, p, i, jj)
             sx += a * dx
             sy += a * dy
         acc[i, 0] = -sx / rho[i]
@@ -120,7 +120,7 @@ def pressure_acceleration_difference(start, j, sep, f, m, rho, p_):
 def gradient_vector(start, j, sep, f, m, rho, u):
     """grad u_i = 1/rho_i sum_j m_j (u_j - u_i) (x) grad_i W_ij (for the shifting correction)."""
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     g = np.empty((n, 2, 2))
     for i in numba.prange(n):
         # the sums in scalars, which stay in registers (the array's entries would be stored
@@ -129,7 +129,7 @@ def gradient_vector(start, j, sep, f, m, rho, u):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             v = m[jj] * f[p] / rho[i]
-            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            dx, dy = separation(xq, xs, image, shifts, p, i, jj)
             du = u[jj, 0] - u[i, 0]
             g00 += v * du * dx
             g01 += v * du * dy
@@ -174,13 +174,13 @@ def coefficient_sum(start, j, f, m):
 def kernel_gradient_sum(start, j, sep, f, vol):
     """sum_j V_j grad_i W_ij: zero on a complete, regular support (the zero-order moment)."""
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     g = np.zeros((n, 2))
     for i in numba.prange(n):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             a = vol[jj] * f[p]
-            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            dx, dy = separation(xq, xs, image, shifts, p, i, jj)
             g[i, 0] += a * dx
             g[i, 1] += a * dy
     return g

@@ -27,13 +27,13 @@ N_TENSILE = 4
 @numba.njit(cache=True, parallel=True)
 def concentration_gradient(start, j, sep, w_ij, f, m, rho, w_l0):
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     g = np.zeros((n, 2))
     for i in numba.prange(n):
         for p in range(U(start[i]), U(start[i + 1])):
             jj = U(j[p])
             a = m[jj] / rho[jj] * (1.0 + R_TENSILE * (w_ij[p] / w_l0) ** N_TENSILE) * f[p]
-            dx, dy = separation(xq, xs, image, wrap, p, i, jj)
+            dx, dy = separation(xq, xs, image, shifts, p, i, jj)
             g[i, 0] += a * dx
             g[i, 1] += a * dy
     return g

@@ -26,7 +26,7 @@ def _weights(start, j, sep, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_hi
     n = len(start) - 1
     data = np.zeros(len(j))
     linear = np.zeros(n, dtype=np.bool_)
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     for k in numba.prange(n):
         a, b = start[k], start[k + 1]
         if b == a:
@@ -38,7 +38,7 @@ def _weights(start, j, sep, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_hi
             m00 = m01 = m02 = m11 = m12 = m22 = 0.0
             for p in range(a, b):
                 vw = vol[j[p]] * w[p]
-                ex, ey = separation(xq, xs, image, wrap, p, k, U(j[p]))
+                ex, ey = separation(xq, xs, image, shifts, p, k, U(j[p]))
                 dx, dy = -ex, -ey
                 m00 += vw
                 m01 += vw * dx
@@ -62,7 +62,7 @@ def _weights(start, j, sep, w, vol, kernel_sum, mode, beta, at, gain_lo, gain_hi
             if scale > 0.0 and det > 1e-6 * scale:
                 gain = 0.0
                 for p in range(a, b):
-                    ex, ey = separation(xq, xs, image, wrap, p, k, U(j[p]))
+                    ex, ey = separation(xq, xs, image, shifts, p, k, U(j[p]))
                     data[p] = vol[j[p]] * w[p] * (c0 - c1 * ex - c2 * ey) / det
                     gain += abs(data[p])
                 lam = 1.0 if gain <= gain_lo else max((gain_hi - gain) / (gain_hi - gain_lo), 0.0)

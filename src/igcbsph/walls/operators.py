@@ -30,13 +30,13 @@ def volume_sum(start, k, w, area):
 def divergence(start, k, sep, f, area, u_k, u):
     """(22) sum_k w_k (u_k - u_i) . grad_i W_ik."""
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     out = np.empty(n)
     for i in numba.prange(n):
         s = 0.0
         for p in range(U(start[i]), U(start[i + 1])):
             kk = U(k[p])
-            dx, dy = separation(xq, xs, image, wrap, p, i, kk)
+            dx, dy = separation(xq, xs, image, shifts, p, i, kk)
             s += area[kk] * f[p] * ((u_k[kk, 0] - u[i, 0]) * dx + (u_k[kk, 1] - u[i, 1]) * dy)
         out[i] = s
     return out
@@ -71,13 +71,13 @@ def pressure(start, k, sep, f, area, p_k, p_, rho, m, reaction):
     As viscous(): returns the accelerations and adds the exact reactions (42)-(43).
     """
     n = len(start) - 1
-    xq, xs, image, wrap = sep
+    xq, xs, image, shifts = sep
     acc = np.zeros((n, 2))
     for i in range(n):
         for p in range(U(start[i]), U(start[i + 1])):
             kk = U(k[p])
             coef = -area[kk] * (p_k[kk] + p_[i]) * f[p] / rho[i]
-            dx, dy = separation(xq, xs, image, wrap, p, i, kk)
+            dx, dy = separation(xq, xs, image, shifts, p, i, kk)
             ax = coef * dx
             ay = coef * dy
             acc[i, 0] += ax
