@@ -282,22 +282,25 @@ def _search(xq, xs, r_e, length, periodic, exclude_self, grid, fill, start, jj, 
 
 
 class PairBuffers:
-    """Arrays a search writes its pairs into, kept from one search to the next of the same kind:
-    the pair arrays are the largest of a step, and fresh ones cost their page faults again every
-    time. A search into these buffers overwrites the pairs the last one returned."""
+    """Arrays a search writes its pairs into (j, W, W'/r and, in a periodic box, the images),
+    kept from one search to the next of the same kind: the pair arrays are the largest of a step,
+    and fresh ones cost their page faults again every time. A search into these buffers
+    overwrites the pairs the last one returned. W holds |x_ij|^2 until the kernel pass."""
 
     HEADROOM = 1.25  # capacity over the pairs found, when the buffers must grow
 
-    def __init__(self):
+    def __init__(self, periodic, headroom=HEADROOM):
+        self.periodic, self.headroom = periodic, headroom
         self.capacity = -1
 
-    def take(self, n, periodic):
-        """j, w, f and the periodic images (empty unless periodic) of n pairs."""
-        if n > self.capacity or periodic != (self.image.shape[0] > 0):
-            self.capacity = c = max(int(self.HEADROOM * n) + 1, self.capacity)
+    def take(self, n):
+        """j, w, f and image of n pairs (image empty outside a periodic box), also kept as current."""
+        if n > self.capacity:
+            self.capacity = c = int(self.headroom * n) + 1
             self.j, self.w, self.f = np.empty(c, dtype=np.int32), np.empty(c), np.empty(c)
-            self.image = np.empty(c, dtype=np.uint8) if periodic else NO_IMAGE
-        return self.j[:n], self.w[:n], self.f[:n], self.image[:n]
+            self.image = np.empty(c, dtype=np.uint8) if self.periodic else NO_IMAGE
+        self.current = self.j[:n], self.w[:n], self.f[:n], self.image[:n]
+        return self.current
 
 
 @numba.njit(cache=True)
@@ -329,18 +332,22 @@ def _wrap(box):
     return (float(box.length[0]) if box.periodic[0] else 0.0, float(box.length[1]) if box.periodic[1] else 0.0)
 
 
-def _sweeps(xq, xs, r_e, box, exclude_self, take):
-    """Bin the sources, count each query's neighbours, then write them into take(n) -> (j, r2,
-    image)."""
+def _sweeps(xq, xs, r_e, box, exclude_self, buffers=None):
+    """Bin the sources, count each query's neighbours, then write them: into buffers (j, |x_ij|^2
+    and the images), or as j alone (the candidates of a Verlet list) without. (start, j)."""
     origin, size, ncell = _grid(xs, xq, float(r_e), box.lower, box.length, box.periodic)
     grid = (origin, size, ncell, *_bin(xs, origin, size, ncell, box.periodic))
     args = (xq, xs, float(r_e), box.length, box.periodic, exclude_self, grid)
     start = np.zeros(len(xq) + 1, dtype=np.int64)
     counts = _search(*args, False, start, np.empty(0, dtype=np.int32), NO_R2, NO_IMAGE)
     np.cumsum(counts, out=start[1:])
-    j, r2, image = take(int(start[-1]))
+    n = int(start[-1])
+    if buffers is None:
+        j, r2, image = np.empty(n, dtype=np.int32), NO_R2, NO_IMAGE
+    else:
+        j, r2, _, image = buffers.take(n)
     _search(*args, True, start, j, r2, image)
-    return start, j, image
+    return start, j
 
 
 def _positions(x_query, x_source):
@@ -350,32 +357,20 @@ def _positions(x_query, x_source):
     return xq, (xq if x_source is x_query else np.array(x_source, dtype=np.float64, order="C"))
 
 
-def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False, buffers: PairBuffers | None = None) -> Pairs:
-    """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point; written into
-    buffers when given (the pairs of their last search are then overwritten)."""
+def _finish(h, kind, start, buffers, xq, xs, wrap):
+    """The Pairs of the search just written into buffers: W and W'/r from its |x_ij|^2 (in w)."""
+    j, w, f, image = buffers.current
+    _kernel_values(float(h), int(kind), w, w, f)
+    return Pairs(start, j, w, f, (xq, xs, image, image_shifts(wrap)))
+
+
+def find_pairs(x_query, x_source, r_e, h, kind, box: Box, exclude_self=False) -> Pairs:
+    """All (i, j) with |x_i - x_j| < r_e, i a query point and j a source point."""
     xq, xs = _positions(x_query, x_source)
     _check_positions(xq, xs, r_e, box)
-    take = _taker(buffers, bool(box.periodic.any()))
-    start, j, image = _sweeps(xq, xs, r_e, box, exclude_self, take)
-    sep = (xq, xs, image, image_shifts(_wrap(box)))
-    _kernel_values(float(h), int(kind), take.w, take.w, take.f)  # w holds |x_ij|^2 until then
-    return Pairs(start, j, take.w, take.f, sep)
-
-
-class _taker:
-    """take(n) -> (j, |x_ij|^2, image) of n pairs, from buffers or fresh, with w and f kept
-    beside them: |x_ij|^2 goes into w, which the kernel values then overwrite."""
-
-    def __init__(self, buffers: PairBuffers | None, periodic):
-        self.buffers, self.periodic = buffers, periodic
-
-    def __call__(self, n):
-        if self.buffers is None:
-            self.j, self.w, self.f = np.empty(n, dtype=np.int32), np.empty(n), np.empty(n)
-            self.image = np.empty(n, dtype=np.uint8) if self.periodic else NO_IMAGE
-        else:
-            self.j, self.w, self.f, self.image = self.buffers.take(n, self.periodic)
-        return self.j, self.w, self.image
+    buffers = PairBuffers(bool(box.periodic.any()), headroom=1.0)
+    start, _ = _sweeps(xq, xs, r_e, box, exclude_self, buffers)
+    return _finish(h, kind, start, buffers, xq, xs, _wrap(box))
 
 
 @numba.njit(cache=True)
@@ -436,7 +431,7 @@ class NeighbourList:
         self.r_e, self.h, self.kind, self.box = float(r_e), float(h), int(kind), box
         self.exclude_self = exclude_self
         self.skin = skin * self.r_e
-        self.buffers = PairBuffers()
+        self.buffers = PairBuffers(bool(box.periodic.any()))
         self.xq0 = self.xs0 = None
         self.builds = 0  # the full searches made (tests, benchmarks)
 
@@ -446,16 +441,13 @@ class NeighbourList:
         xq, xs = _positions(x_query, x_source)
         if self._stale(xq, xs):
             self._build(xq, xs)  # copies of their own, which the pairs only read
-        take = _taker(self.buffers, bool(self.box.periodic.any()))
         wrap = _wrap(self.box)
         args = (xq, xs, self.cstart, self.cj, self.r_e * self.r_e, wrap)
         start = np.zeros(len(xq) + 1, dtype=np.int64)
         np.cumsum(_kept(*args, False, start, np.empty(0, dtype=np.int32), NO_R2, NO_IMAGE), out=start[1:])
-        j, r2, image = take(int(start[-1]))
+        j, r2, _, image = self.buffers.take(int(start[-1]))
         _kept(*args, True, start, j, r2, image)
-        sep = (xq, xs, image, image_shifts(wrap))
-        _kernel_values(self.h, self.kind, r2, take.w, take.f)
-        return Pairs(start, j, take.w, take.f, sep)
+        return _finish(self.h, self.kind, start, self.buffers, xq, xs, wrap)
 
     def _stale(self, xq, xs):
         if self.xq0 is None or self.xq0.shape != xq.shape or self.xs0.shape != xs.shape:
@@ -467,8 +459,7 @@ class NeighbourList:
 
     def _build(self, xq0, xs0):
         _check_positions(xq0, xs0, self.r_e, self.box)
-        self.cstart, self.cj, _ = _sweeps(xq0, xs0, self.r_e + self.skin, self.box, self.exclude_self,
-                                          lambda n: (np.empty(n, dtype=np.int32), NO_R2, NO_IMAGE))
+        self.cstart, self.cj = _sweeps(xq0, xs0, self.r_e + self.skin, self.box, self.exclude_self)
         self.xq0, self.xs0 = xq0, xs0
         self.builds += 1
 

@@ -192,11 +192,12 @@ def _closest_binned(x, seg, ox, oy, h, nbx, nby, start, items, beyond):
                         best, bj = d2, j
         # A segment within h of the point touches one of the 3x3 bins, so a hit within h is
         # the global minimum; otherwise nothing is that close and only brute force is sure.
-        if (bj < 0 or best > h * h) and not beyond:
+        far = bj < 0 or best > h * h
+        if far and not beyond:
             s[i, 0] = s[i, 1] = n[i, 0] = n[i, 1] = np.nan
             dw[i] = np.inf
             continue
-        if bj < 0 or best > h * h:
+        if far:
             bx, by, best, bj = _brute_one(px, py, seg)
         else:
             # ties as in _brute_one, over distinct points (a segment may sit in several bins)
